@@ -19,6 +19,9 @@ if("avx512" IN_LIST LWIT_KERNEL_ISAS AND CMAKE_NM)
   set_tests_properties(test_kernels_body_symbols PROPERTIES LABELS "kernels;unit")
 endif()
 
+# h2 (issue 6): Winograd 3x3 conv vs the naive conv; loops over every GEMM body itself.
+lwit_add_doctest(test_kernels_winograd SOURCES test_kernels_winograd.cpp LABELS "kernels;unit")
+
 # --- h3b: RPN / RoI heads / masks / detector -------------------------------------------
 lwit_add_doctest(test_heads_kernels SOURCES test_heads_kernels.cpp LABELS detector)
 # torchvision run on crafted inputs for the heads' ops (NMS, top-k, RoIAlign, anchors, ...).

@@ -1,0 +1,101 @@
+// Winograd F(m x m, 3 x 3) convolution for 3x3, stride 1, pad 1, dilation 1 layers (the
+// FPN layer convs, the RPN head conv, the mask head, ResNet bottleneck conv2s), with
+// conv2d()'s calling shape and epilogue:
+//
+//   out[o, y, x] = relu?( sum_{c, ky, kx} W[o, c, ky, kx] * in[c, y - 1 + ky, x - 1 + kx]
+//                         + bias[o] + residual[o, y, x] )
+//
+// The image is cut into m x m output tiles (alpha = m + 2 input tiles, overlapping by 2).
+// Per tile and channel, V = B^T d B; per filter, U = G g G^T (alpha x alpha each); then
+// for each of the alpha^2 transform points xi one GEMM  M[xi] = U[xi] (O x C) . V[xi]
+// (C x tiles) on the project's gemm (every ISA body); then y = A^T M A per tile, + bias,
+// + residual, ReLU. m = 2 (F(2,3): 16 GEMMs, 2.25x fewer multiplies than direct) or
+// m = 4 (F(4,3): 36 GEMMs, 4x fewer; larger rounding error: see the tests).
+//
+// Numerics: not those of conv2d (the sum is reassociated through the transforms), but
+// deterministic: every output is computed by the same operations in the same order
+// whatever the executor, thread count or GEMM body (the transforms are plain C++ shared
+// by all bodies, the GEMMs are bit-identical across bodies), so results are bit-identical
+// for any thread count and body.
+//
+// Tiles are processed kWinogradBlockTiles at a time, so the scratch is bounded by the
+// channel counts alone (winograd_*_scratch_bytes(), exact: the worst case over the
+// arena's alignment). Never allocates on the heap, never throws.
+#pragma once
+
+#include <cstddef>
+
+#include "core/arena.h"
+#include "kernels/conv2d.h"
+#include "kernels/gemm.h"
+#include "lwit/executor.h"
+#include "lwit/sizes.h"
+#include "lwit/status.h"
+
+namespace lwit {
+
+// Output tile side m: 2 or 4.
+constexpr int kWinogradTileF2 = 2;
+constexpr int kWinogradTileF4 = 4;
+// Tiles per block of the transform-domain GEMMs (a multiple of the transforms' lane count).
+constexpr int kWinogradBlockTiles = 128;
+
+constexpr int winograd_points(int tile) { return (tile + 2) * (tile + 2); }
+
+namespace winograd_detail {
+constexpr std::size_t rounded(std::size_t bytes) {
+  return (bytes + kAlignment - 1) / kAlignment * kAlignment;
+}
+// gemm()'s scratch at an aligned arena position (gemm_scratch_bytes() holds one alignment
+// pad on top of it; the Winograd buffers before it leave the arena aligned).
+constexpr std::size_t gemm_aligned_bytes() { return gemm_scratch_bytes() - kAlignment; }
+// The transform-domain input and output of one block of tiles.
+constexpr std::size_t block_bytes(int tile, int in_c, int out_c) {
+  return rounded(sizeof(float) * winograd_points(tile) * std::size_t(in_c) * kWinogradBlockTiles) +
+         rounded(sizeof(float) * winograd_points(tile) * std::size_t(out_c) * kWinogradBlockTiles);
+}
+}  // namespace winograd_detail
+
+// True for the layers this kernel computes: 3x3, stride 1, pad 1, dilation 1.
+bool winograd_conv3x3_applies(const Conv2dShape& shape);
+
+// Floats of transformed weights [alpha^2][out_c][in_c].
+constexpr std::size_t winograd_weight_floats(int tile, int in_c, int out_c) {
+  return std::size_t(winograd_points(tile)) * in_c * out_c;
+}
+
+// U = G g G^T of every filter: weight [out_c, in_c, 3, 3] -> transformed
+// [winograd_weight_floats()]. Deterministic (one filter per work item).
+Status winograd_transform_weights(int tile, int in_c, int out_c, const float* weight,
+                                  float* transformed, Executor& executor);
+
+// Scratch bytes of winograd_conv3x3_transformed() (any H, W, batch).
+constexpr std::size_t winograd_conv3x3_transformed_scratch_bytes(int tile, int in_c, int out_c) {
+  return (kAlignment - 1) + winograd_detail::block_bytes(tile, in_c, out_c) +
+         winograd_detail::gemm_aligned_bytes();
+}
+
+// Scratch bytes of winograd_conv3x3() (transformed weights + the above), any H, W.
+constexpr std::size_t winograd_conv3x3_scratch_bytes(int tile, int in_c, int out_c) {
+  return (kAlignment - 1) +
+         winograd_detail::rounded(sizeof(float) * winograd_weight_floats(tile, in_c, out_c)) +
+         winograd_detail::block_bytes(tile, in_c, out_c) + winograd_detail::gemm_aligned_bytes();
+}
+
+// With weights already transformed (winograd_transform_weights): `batch` images of the same
+// shape, input [batch][in_c][H][W], residual/output [batch][out_c][H][W] (contiguous), so
+// that small images (the mask head's 14x14 RoIs) share the GEMMs' columns.
+// output must not alias input, weights, bias or residual.
+// Errors: kInvalidArgument (not 3x3/s1/p1/d1, bad tile, null pointer), kWorkspaceTooSmall.
+Status winograd_conv3x3_transformed(int tile, const Conv2dShape& shape, int batch,
+                                    const float* input, const float* transformed,
+                                    const Conv2dEpilogue& epilogue, float* output, Arena& scratch,
+                                    Executor& executor);
+
+// conv2d()'s interface: weight [out_c, in_c, 3, 3] as PyTorch stores it, transformed into
+// the scratch on every call.
+Status winograd_conv3x3(int tile, const Conv2dShape& shape, const float* input,
+                        const float* weight, const Conv2dEpilogue& epilogue, float* output,
+                        Arena& scratch, Executor& executor);
+
+}  // namespace lwit
