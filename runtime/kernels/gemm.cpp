@@ -51,4 +51,9 @@ Status gemm(int M, int N, int K, const float* A, int lda, const float* B, int ld
   return gemm_detail::gemm_packed(M, N, K, A, lda, pack, C, ldc, epilogue, scratch, executor);
 }
 
+Status gemm_prepacked_b(int M, int N, int K, const float* A, int lda, const float* packed_b,
+                        float* C, int ldc, const GemmEpilogue& epilogue, Executor& executor) {
+  return gemm_detail::gemm_prepacked(M, N, K, A, lda, packed_b, C, ldc, epilogue, executor);
+}
+
 }  // namespace lwit

@@ -42,9 +42,11 @@ struct GemmEpilogue {
 };
 
 // Blocking of the optimized body: B is packed kGemmKc x kGemmNc at a time (in panels
-// of the micro-kernel width). Fixed per build so that the scratch size is a compile-time constant.
+// of kGemmPanel columns, the micro-kernel width). Fixed per build so that the scratch size
+// is a compile-time constant.
 constexpr int kGemmKc = 256;
 constexpr int kGemmNc = 512;
+constexpr int kGemmPanel = 32;
 
 // Bytes of scratch gemm() (and every kernel built on it) takes from the arena, alignment
 // slack included.
@@ -57,5 +59,21 @@ constexpr std::size_t gemm_scratch_bytes() {
 // (partial sums are stored in C between blocks of K).
 Status gemm(int M, int N, int K, const float* A, int lda, const float* B, int ldb, bool trans_b,
             float* C, int ldc, const GemmEpilogue& epilogue, Arena& scratch, Executor& executor);
+
+// Floats of B [K x N] prepacked as gemm_prepacked_b() reads it: whole panels of kGemmPanel
+// columns (the last one zero-padded).
+constexpr std::size_t gemm_prepacked_b_floats(int N, int K) {
+  return std::size_t((N + kGemmPanel - 1) / kGemmPanel) * kGemmPanel * std::size_t(K);
+}
+
+// As gemm(), with B already in the panels the body reads, so nothing is packed or copied
+// and no scratch is taken: op(B)[k][j] is packed_b[(j / kGemmPanel * K + k) * kGemmPanel +
+// j % kGemmPanel] (panel p = columns [32p, 32p + 32) as K x 32, k-major; the columns of the
+// last panel past N are never read into C, zeros by convention). For an FC weight W [N x K]
+// (op(B) = W^T) this is the weight file's layout 1 (weights/FORMAT.md). packed_b must be
+// 64-byte aligned (the mapped file's tensors are). Same numerics as gemm(): bit-identical
+// to gemm(..., W, K, trans_b = true, ...) and to reference::gemm, for any thread count.
+Status gemm_prepacked_b(int M, int N, int K, const float* A, int lda, const float* packed_b,
+                        float* C, int ldc, const GemmEpilogue& epilogue, Executor& executor);
 
 }  // namespace lwit

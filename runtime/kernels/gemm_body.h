@@ -17,7 +17,7 @@ namespace gemm_detail {
 // Width of a packed panel of B (columns), the same for every body: the packers
 // (gemm.cpp, conv2d.cpp) write panels of kNr columns, k-major; a body covers a panel
 // with one or more column chunks of its vector width.
-constexpr int kNr = 32;
+constexpr int kNr = kGemmPanel;
 
 // The current kc x nc block of B, packed as panels, and the whole problem around it.
 struct GemmBlock {
@@ -27,8 +27,9 @@ struct GemmBlock {
   float* C;
   int ldc;
   const GemmEpilogue* epilogue;
-  const float* packed;  // panel q at packed + q * kc * kNr
+  const float* packed;  // panel q of the block at packed + q * panel_stride
   int n0, nc, k0, kc;
+  long panel_stride;    // floats: kc * kNr in the scratch block, K * kNr when prepacked
 };
 
 struct GemmBody {

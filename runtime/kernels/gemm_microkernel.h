@@ -179,7 +179,7 @@ void compute_tile(const GemmBlock& p, int i0, int panel) {
   const int cols = p.n0 + p.nc - j0 < kNr ? p.n0 + p.nc - j0 : kNr;
   float* c = p.C + long(i0) * p.ldc + j0;
   const float* a = p.A + long(i0) * p.lda + p.k0;
-  const float* b = p.packed + long(panel) * p.kc * kNr;
+  const float* b = p.packed + long(panel) * p.panel_stride;
   const bool accumulate = p.k0 > 0;
   const bool last = p.k0 + p.kc == p.K;
   if (cols == kNr) {

@@ -1,7 +1,10 @@
 // gemm: the optimized body against reference::gemm, exactly, on odd shapes and every
 // epilogue; 1, 2, 3 threads and reversed work order give identical bits; no heap use.
+// gemm_prepacked_b (B in the weight file's layout 1 panels): the same, and the same bits
+// as gemm with trans_b.
 #include <doctest/doctest.h>
 
+#include <cmath>
 #include <vector>
 
 #include "alloc_counter.h"
@@ -121,4 +124,109 @@ TEST_CASE("gemm refuses bad arguments and a small workspace") {
   ep.bias_axis = BiasAxis::kPerRow;  // without a bias pointer
   CHECK(lwit::gemm(4, 4, 4, a.data(), 4, b.data(), 4, false, c.data(), 4, ep, enough.arena, ex)
             .code == lwit::StatusCode::kInvalidArgument);
+}
+
+namespace {
+
+// W [N x K] (row-major, ldw) in gemm_prepacked_b's panels, written from gemm.h's formula
+// op(B)[k][j] = W[j][k] at ((j / 32) * K + k) * 32 + j % 32; the padding columns of the
+// last panel hold `pad_value` (zeros in a converted file; any value must be ignored).
+float* pack_panels(const std::vector<float>& W, int N, int K, int ldw, float pad_value,
+                   lwit::Arena& arena) {
+  float* packed = arena.alloc<float>(lwit::gemm_prepacked_b_floats(N, K));
+  REQUIRE(packed != nullptr);
+  const int panels = (N + lwit::kGemmPanel - 1) / lwit::kGemmPanel;
+  for (int p = 0; p < panels; ++p)
+    for (int k = 0; k < K; ++k)
+      for (int c = 0; c < lwit::kGemmPanel; ++c) {
+        const int j = p * lwit::kGemmPanel + c;
+        packed[(std::size_t(p) * K + k) * lwit::kGemmPanel + c] =
+            j < N ? W[std::size_t(j) * ldw + k] : pad_value;
+      }
+  return packed;
+}
+
+// FC-like cases (rows = batch, W = [N x K] = [out x in]): N not a multiple of 32, K not
+// a multiple of the K block, N over several N blocks, one row, and the box head's shape class.
+const Case kPrepackedCases[] = {
+    {1, 1, 1, true, BiasAxis::kPerCol, false, true, 0},
+    {3, 5, 7, true, BiasAxis::kNone, true, false, 1},
+    {15, 33, 257, true, BiasAxis::kPerCol, false, true, 2},
+    {29, 119, 300, true, BiasAxis::kPerCol, false, false, 0},   // cls_score-like: 3 panels + 23
+    {100, 476, 513, true, BiasAxis::kPerCol, false, false, 3},  // bbox_pred-like: 14 panels + 28
+    {57, 1100, 45, true, BiasAxis::kPerRow, true, true, 0},     // 3 N blocks, row bias, residual
+    {44, 64, 1030, true, BiasAxis::kPerCol, false, true, 0},    // 5 K blocks, the last of 6
+};
+
+}  // namespace
+
+TEST_CASE("gemm_prepacked_b matches the reference and gemm(trans_b) exactly, for any thread count") {
+  for (const Case& c : kPrepackedCases) {
+    CAPTURE(c.M);
+    CAPTURE(c.N);
+    CAPTURE(c.K);
+    const int lda = c.K + c.pad, ldc = c.N + c.pad, ldw = c.K + c.pad;
+    const auto A = random_floats(std::size_t(c.M) * lda, 11 + c.M);
+    const auto W = random_floats(std::size_t(c.N) * ldw, 12 + c.N);
+    const auto bias = random_floats(c.bias == BiasAxis::kPerRow ? c.M : c.N, 13);
+    const auto res = random_floats(std::size_t(c.M) * ldc, 14);
+    GemmEpilogue ep;
+    ep.bias_axis = c.bias;
+    ep.bias = c.bias == BiasAxis::kNone ? nullptr : bias.data();
+    ep.residual = c.residual ? res.data() : nullptr;
+    ep.ldr = ldc;
+    ep.relu = c.relu;
+    std::vector<float> expected(std::size_t(c.M) * ldc, -7.0f), unpacked = expected;
+    lwit::reference::gemm(c.M, c.N, c.K, A.data(), lda, W.data(), ldw, true, expected.data(), ldc, ep);
+    lwit_test::TestArena scratch(lwit::gemm_scratch_bytes());
+    REQUIRE(lwit::gemm(c.M, c.N, c.K, A.data(), lda, W.data(), ldw, true, unpacked.data(), ldc, ep,
+                       scratch.arena, lwit::serial_executor())
+                .ok());
+    REQUIRE(first_difference(unpacked.data(), expected.data(), expected.size()) == -1);
+    // NaN in the padding columns: a body that let them into C (or into a sum) would show.
+    lwit_test::TestArena storage(lwit::gemm_prepacked_b_floats(c.N, c.K) * sizeof(float) + 64);
+    const float* packed = pack_panels(W, c.N, c.K, ldw, std::nanf(""), storage.arena);
+    auto run_prepacked = [&](lwit::Executor& ex, bool executor_allocates) {
+      std::vector<float> C(std::size_t(c.M) * ldc, -7.0f);
+      lwit::Status st;
+      {
+        lwit_test::AllocationCounter counter;
+        st = lwit::gemm_prepacked_b(c.M, c.N, c.K, A.data(), lda, packed, C.data(), ldc, ep, ex);
+        if (!executor_allocates) CHECK(counter.count() == 0);
+      }
+      REQUIRE_MESSAGE(st.ok(), st.message);
+      return C;
+    };
+    const auto serial = run_prepacked(lwit::serial_executor(), false);
+    CHECK(first_difference(serial.data(), expected.data(), expected.size()) == -1);
+    lwit_test::ReverseExecutor reverse;
+    const auto reversed = run_prepacked(reverse, false);
+    CHECK(first_difference(reversed.data(), expected.data(), expected.size()) == -1);
+    for (int threads : {2, 3}) {
+      lwit_test::ThreadedExecutor ex(threads);
+      const auto threaded = run_prepacked(ex, true);
+      CHECK(first_difference(threaded.data(), expected.data(), expected.size()) == -1);
+    }
+  }
+}
+
+TEST_CASE("gemm_prepacked_b refuses bad arguments and a misaligned B") {
+  lwit_test::TestArena storage((lwit::gemm_prepacked_b_floats(4, 4) + 16) * sizeof(float) + 64);
+  float* b = storage.arena.alloc<float>(lwit::gemm_prepacked_b_floats(4, 4) + 16);
+  REQUIRE(b != nullptr);
+  std::vector<float> a(64, 1.0f), c(64);
+  GemmEpilogue ep;
+  auto& ex = lwit::serial_executor();
+  CHECK(lwit::gemm_prepacked_b(4, 4, 4, a.data(), 4, b, c.data(), 4, ep, ex).ok());
+  CHECK(lwit::gemm_prepacked_b(4, 4, 4, a.data(), 4, b + 1, c.data(), 4, ep, ex).code ==
+        lwit::StatusCode::kInvalidArgument);
+  CHECK(lwit::gemm_prepacked_b(4, 4, 4, a.data(), 4, nullptr, c.data(), 4, ep, ex).code ==
+        lwit::StatusCode::kInvalidArgument);
+  CHECK(lwit::gemm_prepacked_b(4, 0, 4, a.data(), 4, b, c.data(), 4, ep, ex).code ==
+        lwit::StatusCode::kInvalidArgument);
+  CHECK(lwit::gemm_prepacked_b(4, 4, 4, a.data(), 3, b, c.data(), 4, ep, ex).code ==
+        lwit::StatusCode::kInvalidArgument);
+  ep.bias_axis = BiasAxis::kPerCol;  // without a bias pointer
+  CHECK(lwit::gemm_prepacked_b(4, 4, 4, a.data(), 4, b, c.data(), 4, ep, ex).code ==
+        lwit::StatusCode::kInvalidArgument);
 }
