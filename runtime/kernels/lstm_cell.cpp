@@ -15,6 +15,17 @@ void lstm_cell(const LstmCellWeights& w, const float* x, const float* h, const f
   lstm_pointwise(gates, w.b_ih, c, h_out, c_out, H);
 }
 
+void lstm_cell_input_gates(const LstmCellWeights& w, const float* input_gates, const float* h,
+                           const float* c, float* h_out, float* c_out, float* gates,
+                           Executor& executor) {
+  const int H = w.hidden;
+  gemv(4 * H, H, w.w_hh, H, h, w.b_hh, gates, false, executor);
+  if (input_gates != nullptr) {
+    for (int r = 0; r < 4 * H; ++r) gates[r] += input_gates[r];  // as gemv's accumulate
+  }
+  lstm_pointwise(gates, w.b_ih, c, h_out, c_out, H);
+}
+
 void lstm_pointwise(const float* gates, const float* b_ih, const float* c, float* h_out,
                     float* c_out, int H) {
   const float* b = b_ih;

@@ -24,6 +24,13 @@ struct LstmCellWeights {
 void lstm_cell(const LstmCellWeights& w, const float* x, const float* h, const float* c,
                float* h_out, float* c_out, float* gates, Executor& executor);
 
+// lstm_cell with W_ih x given (input_gates, 4H floats, e.g. from a table of embedding
+// products; nullptr = zero input): the same numbers lstm_cell computes when input_gates
+// holds gemv()'s W_ih x.
+void lstm_cell_input_gates(const LstmCellWeights& w, const float* input_gates, const float* h,
+                           const float* c, float* h_out, float* c_out, float* gates,
+                           Executor& executor);
+
 // The pointwise half of lstm_cell: gates (4H) hold W_ih x + W_hh h + b_hh; adds b_ih and
 // updates the state. For callers that assemble the gate sums themselves.
 void lstm_pointwise(const float* gates, const float* b_ih, const float* c, float* h_out,

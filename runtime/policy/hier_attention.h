@@ -9,11 +9,17 @@
 
 namespace lwit {
 
-// Object features of one step: v^k_n = ReLU(vis_proj(f^k_n)) for the valid rows.
+// Object features of one step, v^k_n = ReLU(vis_proj(f^k_n)) for the valid detections,
+// stored feature-major: one kD x columns matrix whose column first[k] + n is v^k_n (the
+// views back to back). That is the layout the weight-major products write (W . F^T: the
+// weight matrix is the GEMM's streamed operand, the few detections its packed one) and
+// read (the mask decoder's W . X).
 struct ProjectedViews {
-  float* features[kK];       // count[k] x kD each
-  const float* scores[kK];   // rho^k_n (the caller's detections)
+  const float* features_t;   // kD x columns, row-major (row c holds feature c of every detection)
+  int columns;               // sum of count[]
+  int first[kK];             // column of v^k_0
   int count[kK];
+  const float* scores[kK];   // rho^k_n (the caller's detections)
 };
 
 constexpr std::size_t kHierAttentionScratchBytes = (kN + kK * kD) * sizeof(float) + 2 * kAlignment;

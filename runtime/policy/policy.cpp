@@ -123,13 +123,15 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
   int total = 0;
   for (int k = 0; k < kK; ++k) total += views[k].count;
   float* features = arena.alloc<float>(total > 0 ? static_cast<std::size_t>(total) * kF : 1);
-  float* projected_all = arena.alloc<float>(total > 0 ? static_cast<std::size_t>(total) * kD : 1);
+  float* projected_t = arena.alloc<float>(total > 0 ? static_cast<std::size_t>(total) * kD : 1);
   ProjectedViews projected;
-  for (int k = 0, row = 0; k < kK; ++k) {
-    projected.features[k] = projected_all + static_cast<std::size_t>(row) * kD;
-    projected.scores[k] = views[k].scores;
+  projected.features_t = projected_t;
+  projected.columns = total;
+  for (int k = 0, column = 0; k < kK; ++k) {
+    projected.first[k] = column;
     projected.count[k] = views[k].count;
-    row += views[k].count;
+    projected.scores[k] = views[k].scores;
+    column += views[k].count;
   }
   // The projection and the per-timestep stages take their scratch after this mark; reserve
   // the most they need.
@@ -139,10 +141,11 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
   }
   arena.release(stages);
 
-  // v^k_n = ReLU(vis_proj(f^k_n)), once per set of detections.
+  // v^k_n = ReLU(vis_proj(f^k_n)), once per set of detections, as W . F^T (feature-major:
+  // the weight matrix streams through the GEMM while the detections are the packed operand).
   GemmEpilogue relu_bias;
   relu_bias.bias = weights_.vis_proj.bias;
-  relu_bias.bias_axis = BiasAxis::kPerCol;
+  relu_bias.bias_axis = BiasAxis::kPerRow;
   relu_bias.relu = true;
   if (total > 0) {
     for (int k = 0, row = 0; k < kK; ++k) {
@@ -151,7 +154,7 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
       row += views[k].count;
     }
     // Cannot fail: the sizes are valid and the scratch was reserved above.
-    gemm(total, kD, kF, features, kF, weights_.vis_proj.weight, kF, true, projected_all, kD,
+    gemm(kD, total, kF, weights_.vis_proj.weight, kF, features, kF, true, projected_t, total,
          relu_bias, arena, executor);
   }
 
@@ -170,7 +173,7 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
       hier_attention_keys(weights_, s, state_, executor);
       action_decoder_instruction(weights_, s, state_, executor);
     }
-    instruction_decoder_step(weights_, s, state_, rec.p_instr_action, rec.p_instr_object, gates,
+    instruction_decoder_step(weights_, tables_, s, state_, rec.p_instr_action, rec.p_instr_object, gates,
                              executor);
     substitute_nav(weights_, rec.p_instr_action, rec.p_instr_object, state_.prev_instr_action, q_a, q_o);
     // The stages cannot fail: their scratch was reserved above.
@@ -181,8 +184,8 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
     rec.mask_det = -1;
     rec.p_mask_count = 0;
     if (weights_.action_kinds[rec.action] == ActionKind::kManip && views[kCenter].count > 0) {
-      mask_decoder(weights_, projected.features[kCenter], views[kCenter].count, s, q_a, q_o,
-                   rec.p_mask, arena, executor);
+      mask_decoder(weights_, projected.features_t + projected.first[kCenter], projected.columns,
+                   views[kCenter].count, s, q_a, q_o, rec.p_mask, arena, executor);
       rec.p_mask_count = views[kCenter].count;
       rec.mask_det = argmax(rec.p_mask, rec.p_mask_count);
     }

@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "lwit/policy.h"
+#include "policy/instruction_decoder.h"
 #include "policy/tokenizer.h"
 
 namespace lwit {
@@ -121,6 +122,8 @@ Status Policy::bind(const ModelFile& model) {
   }
   model_ = &model;
   weights_ = w;
+  // The tables are a few ms of gemv on one thread, once per model (bind has no executor).
+  instruction_decoder_tables(weights_, &tables_, serial_executor());
   longest_word_ = longest;
   state_ = PolicyEpisodeState();
   return Status::Ok();

@@ -12,7 +12,8 @@
 //
 // Never allocates, never throws. All working memory is the caller's workspace (at least
 // kPolicyWorkspaceBytes, any alignment: it is aligned inside); the episode state lives in
-// the Policy object itself (a plain struct, state()). Results are bit-identical for any
+// the Policy object itself (a plain struct, state()), with products of the weights that
+// bind() computes once (tables(), about 1 MiB). Results are bit-identical for any
 // executor / thread count. step() with caller-filled ViewDetections is the
 // "bring your own perception" path.
 #pragma once
@@ -86,6 +87,16 @@ struct PolicyEpisodeState {
   float instr_adec_gates[4 * kD];
 };
 
+// Products of the weights alone that a timestep would otherwise recompute from whole weight
+// matrices, computed once by bind() (a cache of the model, not episode state). The
+// instruction decoder's LSTM inputs are embedding rows (E_a[a], E_o[o]), so W_ih x is one
+// of N_A (N_O) vectors: a timestep reads 8 KiB here instead of W_ih (4 MiB per cell).
+// Each entry is the same dot products gemv() would compute, so results do not change.
+struct PolicyTables {
+  float idec_action_inputs[kNA][4 * kD];  // W_ih^ia E_a[a]
+  float idec_object_inputs[kNO][4 * kD];  // W_ih^io E_o[o]
+};
+
 // Pointers to the policy tensors inside the mapped weight file (PyTorch layouts).
 struct PolicyWeights {
   struct Lstm { const float *w_ih, *w_hh, *b_ih, *b_hh; };
@@ -131,12 +142,14 @@ class Policy {
 
   const PolicyEpisodeState& state() const { return state_; }
   const PolicyWeights& weights() const { return weights_; }
+  const PolicyTables& tables() const { return tables_; }
 
  private:
   const ModelFile* model_ = nullptr;
   PolicyWeights weights_{};
   uint32_t longest_word_ = 0;  // bytes of the longest vocabulary word
   PolicyEpisodeState state_{};
+  PolicyTables tables_{};  // about 1 MiB: a Policy (or Agent) is best kept static or on the heap
 };
 
 }  // namespace lwit
