@@ -24,3 +24,8 @@ lwit_add_bench(bench_weights SOURCES bench_weights.cpp LIBS lwit_threads)
 # h3b: the detector per view and per stage after the trunk (needs ctest -R fixtures_model);
 # compare_torch.py times it against torchvision on the same frames and thread count.
 lwit_add_bench(bench_detector SOURCES bench_detector.cpp LIBS lwit_io lwit_threads)
+
+# h3 (session 2): one full agent step (5 views + policy + the chosen object's mask), 1 and 2
+# threads (needs ctest -R fixtures_model); compare_agent_torch.py times it against PyTorch.
+lwit_add_bench(bench_agent SOURCES bench_agent.cpp LIBS lwit_io lwit_threads)
+target_compile_definitions(bench_agent PRIVATE LWIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -75,10 +75,13 @@ int parse_args(int argc, char** argv, Args* args) {
   return -1;
 }
 
-// The caller's workspace: one allocation, made once, 64-byte aligned.
+// The caller's workspace: one allocation, made once, 64-byte aligned. The concurrent size
+// (a second detector arena): with --threads >= 2 the agent detects side views two at a
+// time. At 1 thread that arena is never touched, so its pages are never resident.
 struct Workspace {
+  static constexpr std::size_t kBytes = lwit::kAgentConcurrentWorkspaceBytes;
   void* data = nullptr;
-  Workspace() { data = std::aligned_alloc(lwit::kAlignment, lwit::kAgentWorkspaceBytes); }
+  Workspace() { data = std::aligned_alloc(lwit::kAlignment, kBytes); }
   ~Workspace() { std::free(data); }
 };
 
@@ -98,8 +101,7 @@ int main(int argc, char** argv) {
   Workspace workspace;
   if (!workspace.data) return fail("cannot allocate the agent workspace");
   std::unique_ptr<lwit::Agent> agent(new lwit::Agent());
-  lwit::Status s = agent->init(model_file.data(), model_file.size(), workspace.data,
-                               lwit::kAgentWorkspaceBytes);
+  lwit::Status s = agent->init(model_file.data(), model_file.size(), workspace.data, Workspace::kBytes);
   if (!s.ok()) return fail(args.model + ": " + status_text(s));
 
   lwit_run::Names names;

@@ -2,6 +2,9 @@
 // the selected center detection's mask. All memory is the caller's workspace:
 //
 //   [AgentState (kept)] [scratch: side views' detection | center context + policy / mask]
+//
+// With kAgentConcurrentWorkspaceBytes and an executor of >= 2 threads, the side views'
+// scratch is agent_plan::kLanes detector arenas side by side, one per concurrent lane.
 #include "lwit/agent.h"
 
 #include <cstring>
@@ -15,6 +18,9 @@ namespace lwit {
 static_assert(kAgentWorkspaceBytes >= agent_plan::kRequired,
               "lwit/agent.h: kAgentWorkspaceBytes is smaller than the detector + policy need "
               "(agent_plan::kRequired): raise it");
+static_assert(kAgentConcurrentWorkspaceBytes >= agent_plan::kRequiredConcurrent,
+              "lwit/agent.h: kAgentConcurrentWorkspaceBytes is smaller than two detector arenas + "
+              "the agent's state need (agent_plan::kRequiredConcurrent): raise it");
 
 namespace {
 
@@ -25,18 +31,51 @@ uint8_t* align_ptr(void* p) {
   return reinterpret_cast<uint8_t*>((a + kAlignment - 1) / kAlignment * kAlignment);
 }
 
+// Side views in SPEC order; each lane detects kSideViews / kLanes of them, one at a time.
+constexpr int kSideViews[] = {kLeft, kRight, kUp, kDown};
+constexpr int kViewsPerLane = 4 / agent_plan::kLanes;
+static_assert(kViewsPerLane * agent_plan::kLanes == 4, "the lanes split the side views evenly");
+
+// One lane's work: its side views on the serial executor (the lane is one thread of the
+// caller's executor), in its own arena.
+struct Lanes {
+  const DetectorWeights* weights;
+  const uint8_t* const* frames;
+  ViewDetections* views;
+  uint8_t* scratch;
+  Status status[agent_plan::kLanes];
+  std::size_t high_water[agent_plan::kLanes];
+};
+
+void run_lanes(void* ctx, int64_t begin, int64_t end) {
+  Lanes& l = *static_cast<Lanes*>(ctx);
+  for (int64_t lane = begin; lane < end; ++lane) {
+    Arena arena(l.scratch + lane * agent_plan::kLaneBytes, agent_plan::kLaneBytes);
+    for (int i = 0; i < kViewsPerLane && l.status[lane].ok(); ++i) {
+      const int k = kSideViews[lane * kViewsPerLane + i];
+      DetectorContext side;
+      l.status[lane] = detect(*l.weights, l.frames[k], arena, serial_executor(), &l.views[k], &side);
+      arena.release(0);
+    }
+    l.high_water[lane] = arena.high_water();
+  }
+}
+
 }  // namespace
 
 Status Agent::init(const void* model, std::size_t model_bytes, void* workspace,
                    std::size_t workspace_bytes, const OpenOptions& options) {
-  state_ = nullptr;
-  has_detector_ = false;
+  // Workspace errors come first and change nothing. The public constants decide (not the
+  // derivations under them), so a size that works keeps working when the detector changes.
   if (!workspace) return Status::Error(StatusCode::kInvalidArgument, "agent: workspace is null");
-  if (workspace_bytes < agent_plan::kRequired) {
+  if (workspace_bytes < kAgentWorkspaceBytes) {
     return Status::Error(StatusCode::kWorkspaceTooSmall,
                          "agent: workspace of %zu bytes is too small (kAgentWorkspaceBytes = %zu)",
                          workspace_bytes, kAgentWorkspaceBytes);
   }
+  state_ = nullptr;
+  has_detector_ = false;
+  concurrent_views_ = false;
   LWIT_RETURN_IF_ERROR(model_.open(model, model_bytes, options));
   const uint32_t contents = model_.meta().contents;
   if (!(contents & kPolicyBit)) {
@@ -52,6 +91,7 @@ Status Agent::init(const void* model, std::size_t model_bytes, void* workspace,
   }
   LWIT_RETURN_IF_ERROR(policy_.bind(model_));
   has_detector_ = (contents & kDetectorBit) != 0;
+  concurrent_views_ = workspace_bytes >= kAgentConcurrentWorkspaceBytes;
   state_ = state;
   scratch_ = base + agent_plan::kState;
   scratch_bytes_ = workspace_bytes - static_cast<std::size_t>(scratch_ - static_cast<uint8_t*>(workspace));
@@ -114,14 +154,24 @@ Status Agent::step(const uint8_t* const* frames, Executor& executor, AgentStepRe
 
   Arena arena(scratch_, scratch_bytes_);
   // Side views first, each released after use; the center view last, its context kept.
-  static const int kOrder[kK] = {kLeft, kRight, kUp, kDown, kCenter};
-  for (int k : kOrder) {
-    DetectorContext side;
-    DetectorContext* context = k == kCenter ? &state_->center : &side;
-    const std::size_t mark = arena.mark();
-    LWIT_RETURN_IF_ERROR(detect(state_->detector, frames[k], arena, executor, &state_->views[k], context));
-    if (k != kCenter) arena.release(mark);
+  std::size_t lanes_high_water = 0;
+  if (concurrent_views_ && executor.threads() >= 2) {
+    // Two side views per lane, the lanes at once; a lane's detections are the same bits as
+    // on any executor (detect() is deterministic), so this is the serial result.
+    Lanes lanes{&state_->detector, frames, state_->views, scratch_, {}, {}};
+    executor.parallel_for(agent_plan::kLanes, 1, run_lanes, &lanes);
+    for (const Status& s : lanes.status) LWIT_RETURN_IF_ERROR(s);
+    lanes_high_water = (agent_plan::kLanes - 1) * agent_plan::kLaneBytes + lanes.high_water[agent_plan::kLanes - 1];
+  } else {
+    for (int k : kSideViews) {
+      DetectorContext side;
+      const std::size_t mark = arena.mark();
+      LWIT_RETURN_IF_ERROR(detect(state_->detector, frames[k], arena, executor, &state_->views[k], &side));
+      arena.release(mark);
+    }
   }
+  LWIT_RETURN_IF_ERROR(detect(state_->detector, frames[kCenter], arena, executor, &state_->views[kCenter],
+                              &state_->center));
   // The policy's scratch after the kept center context.
   const std::size_t policy_mark = arena.mark();
   uint8_t* policy_ws = static_cast<uint8_t*>(arena.alloc_bytes(kPolicyWorkspaceBytes));
@@ -140,8 +190,9 @@ Status Agent::step(const uint8_t* const* frames, Executor& executor, AgentStepRe
   if (arena.failed()) {
     return Status::Error(StatusCode::kWorkspaceTooSmall, "agent: workspace exhausted");
   }
+  const std::size_t scratch_used = arena.high_water() > lanes_high_water ? arena.high_water() : lanes_high_water;
   const std::size_t used = static_cast<std::size_t>(scratch_ - reinterpret_cast<uint8_t*>(state_)) +
-                           arena.high_water() + kAlignment;
+                           scratch_used + kAlignment;
   if (used > high_water_) high_water_ = used;
   return Status::Ok();
 }

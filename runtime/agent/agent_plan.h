@@ -32,6 +32,14 @@ constexpr std::size_t kStepScratch =
          kDetectorContextBytes + kAlignment + max2(kPolicyWorkspaceBytes, kMaskForArenaBytes));
 // + kAlignment: the workspace may start anywhere.
 constexpr std::size_t kRequired = kAlignment + kState + kStepScratch;
+
+// Concurrent views (an executor of >= 2 threads): the four side views are detected in
+// kLanes lanes at once, lane i in its own arena of kLaneBytes at scratch + i * kLaneBytes
+// with the serial executor inside; then the center view as above over the whole scratch.
+constexpr int kLanes = 2;
+constexpr std::size_t kLaneBytes = align_up(kDetectorArenaBytes);
+constexpr std::size_t kConcurrentStepScratch = max2(kLanes * kLaneBytes, kStepScratch);
+constexpr std::size_t kRequiredConcurrent = kAlignment + kState + kConcurrentStepScratch;
 }  // namespace agent_plan
 
 }  // namespace lwit

@@ -160,3 +160,62 @@ TEST_CASE("agent errors leave it usable") {
   CHECK(s.code == lwit::StatusCode::kBadModel);
   CHECK_FALSE(fresh.initialised());
 }
+
+TEST_CASE("workspace sizes: the layout follows the size; too small or null is refused, agent untouched") {
+  const LoadedEpisode e = load("mixed");
+  lwit::Executor& ex = lwit::serial_executor();
+  lwit_io::MappedFile file;
+  std::string error;
+  REQUIRE_MESSAGE(file.open(kFixtures + "/policy.lwt", &error), error);
+  void* big = std::aligned_alloc(lwit::kAlignment, lwit::kAgentConcurrentWorkspaceBytes);
+  REQUIRE(big);
+  std::unique_ptr<lwit::Agent> agent(new lwit::Agent());
+
+  // The minimum and anything below the concurrent size: views one at a time.
+  lwit::Status s = agent->init(file.data(), file.size(), big, lwit::kAgentWorkspaceBytes);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  CHECK_FALSE(agent->concurrent_views());
+  s = agent->init(file.data(), file.size(), big, lwit::kAgentConcurrentWorkspaceBytes - 1);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  CHECK_FALSE(agent->concurrent_views());
+  s = agent->init(file.data(), file.size(), big, lwit::kAgentConcurrentWorkspaceBytes);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  CHECK(agent->concurrent_views());
+
+  // One step of an episode, then a refused init: the agent still runs the same episode on,
+  // giving what an agent that never saw the refused init gives.
+  lwit::AgentStepResult r;
+  s = agent->begin_episode(e.episode.goal.c_str(), e.instructions.data(), static_cast<int>(e.instructions.size()), ex);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  s = agent->step_detections(e.frames[0].detections.get(), nullptr, ex, &r);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  void* small = std::aligned_alloc(lwit::kAlignment, lwit::kAgentWorkspaceBytes);
+  REQUIRE(small);
+  s = agent->init(file.data(), file.size(), small, lwit::kAgentWorkspaceBytes - 1);
+  CHECK(s.code == lwit::StatusCode::kWorkspaceTooSmall);
+  CHECK(std::string(s.message).find("too small") != std::string::npos);
+  s = agent->init(file.data(), file.size(), nullptr, lwit::kAgentConcurrentWorkspaceBytes);
+  CHECK(s.code == lwit::StatusCode::kInvalidArgument);
+  CHECK(agent->initialised());
+  CHECK(agent->concurrent_views());
+  s = agent->step_detections(e.frames[1].detections.get(), nullptr, ex, &r);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  std::vector<uint8_t> after;
+  for (int i = 0; i < r.policy->timestep_count; ++i) append_record(r.policy->timesteps[i], &after);
+
+  Fixture fx;  // an agent that never saw the refused init
+  lwit::AgentStepResult q;
+  s = fx.agent->begin_episode(e.episode.goal.c_str(), e.instructions.data(), static_cast<int>(e.instructions.size()), ex);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  s = fx.agent->step_detections(e.frames[0].detections.get(), nullptr, ex, &q);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  s = fx.agent->step_detections(e.frames[1].detections.get(), nullptr, ex, &q);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  std::vector<uint8_t> expected;
+  for (int i = 0; i < q.policy->timestep_count; ++i) append_record(q.policy->timesteps[i], &expected);
+  CHECK(!expected.empty());
+  CHECK(after == expected);
+  agent.reset();
+  std::free(small);
+  std::free(big);
+}

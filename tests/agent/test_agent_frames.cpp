@@ -1,11 +1,14 @@
-// The agent on frames (the full converted model, fixture model_ref): one robot step of an
-// example episode runs without a heap allocation and gives bit-identical detections, mask
-// and policy records on a second run and at 2 threads. Agreement with torchvision and the
-// reference policy is checked end to end through lwit-run (check_pipeline.py).
+// The agent on frames (the full converted model, fixture model_ref): a whole (two-frame)
+// example episode runs without a heap allocation in both workspace layouts (the minimum,
+// views one at a time; and kAgentConcurrentWorkspaceBytes, side views two at a time) and
+// gives bit-identical detections, masks and policy records for every layout, thread count
+// and executor. Agreement with torchvision and the reference policy is checked end to end
+// through lwit-run (check_pipeline.py).
 #include <doctest/doctest.h>
 
 #include <cstdlib>
 #include <cstring>
+#include <initializer_list>
 #include <memory>
 #include <string>
 #include <vector>
@@ -19,8 +22,20 @@
 namespace {
 
 struct Workspace {
-  void* data = std::aligned_alloc(lwit::kAlignment, lwit::kAgentWorkspaceBytes);
+  explicit Workspace(std::size_t bytes) : data(std::aligned_alloc(lwit::kAlignment, bytes)), size(bytes) {}
   ~Workspace() { std::free(data); }
+  void* data;
+  std::size_t size;
+};
+
+// Reports 2 threads but runs [0, n) item by item in reverse order on the calling thread:
+// a lane that depended on another lane's order or grouping would show.
+class ReverseExecutor final : public lwit::Executor {
+ public:
+  int threads() const override { return 2; }
+  void parallel_for(int64_t n, int64_t, lwit::RangeFn fn, void* ctx) override {
+    for (int64_t i = n - 1; i >= 0; --i) fn(ctx, i, i + 1);
+  }
 };
 
 template <typename T>
@@ -55,55 +70,103 @@ void append_result(const lwit::AgentStepResult& r, std::vector<uint8_t>* out) {
   }
 }
 
+struct Frames {
+  lwit_io::Episode episode;
+  std::vector<lwit_io::FrameData> frames;
+  std::vector<const char*> instructions;
+};
+
+// The first `count` frames of an example episode.
+void load_frames(const char* name, int count, Frames* out) {
+  std::string error;
+  const std::string dir = std::string(LWIT_SOURCE_DIR) + "/examples/episodes/" + name;
+  REQUIRE_MESSAGE(lwit_io::read_episode(dir, &out->episode, &error), error);
+  out->frames.resize(static_cast<std::size_t>(count));
+  for (int i = 0; i < count; ++i) {
+    REQUIRE_MESSAGE(lwit_io::load_frame(out->episode, i, &out->frames[i], &error), error);
+  }
+  for (const std::string& t : out->episode.instructions) out->instructions.push_back(t.c_str());
+}
+
+// Every output of a whole episode (begin_episode, then a step per frame until done) as bytes;
+// the allocations counted across it. No doctest macro inside the counted region.
+std::vector<uint8_t> run_episode(lwit::Agent& agent, const Frames& e, lwit::Executor& ex, int64_t* allocations,
+                                 int* masks) {
+  std::vector<uint8_t> bytes;
+  bytes.reserve(4 << 20);  // appending below never reallocates
+  lwit::AgentStepResult r;
+  lwit::Status error;
+  *masks = 0;
+  {
+    lwit_test::AllocationCounter counter;
+    error = agent.begin_episode(e.episode.goal.c_str(), e.instructions.data(),
+                                static_cast<int>(e.instructions.size()), ex);
+    for (std::size_t i = 0; error.ok() && i < e.frames.size(); ++i) {
+      const uint8_t* views[lwit::kK];
+      for (int k = 0; k < lwit::kK; ++k) views[k] = e.frames[i].images[k].pixels.data();
+      error = agent.step(views, ex, &r);
+      if (!error.ok()) break;
+      append_result(r, &bytes);
+      *masks += r.has_mask ? 1 : 0;
+      if (r.done) break;
+    }
+    *allocations = counter.count();
+  }
+  REQUIRE_MESSAGE(error.ok(), error.message);
+  return bytes;
+}
+
 }  // namespace
 
-TEST_CASE("one step from frames: no heap allocation, identical across runs and thread counts") {
+TEST_CASE("whole episodes from frames: no heap allocation, identical across layouts, threads, executors") {
   REQUIRE(lwit_test::allocation_counting_works());
   lwit_io::MappedFile file;
   std::string error;
   REQUIRE_MESSAGE(file.open(std::string(LWIT_FIXTURES_DIR) + "/model/model.lwt", &error), error);
-  Workspace ws;
-  std::unique_ptr<lwit::Agent> agent(new lwit::Agent());
-  lwit::Status s = agent->init(file.data(), file.size(), ws.data, lwit::kAgentWorkspaceBytes);
+  Workspace minimum(lwit::kAgentWorkspaceBytes), concurrent(lwit::kAgentConcurrentWorkspaceBytes);
+  std::unique_ptr<lwit::Agent> serial_views(new lwit::Agent()), concurrent_views(new lwit::Agent());
+  lwit::Status s = serial_views->init(file.data(), file.size(), minimum.data, minimum.size);
   REQUIRE_MESSAGE(s.ok(), s.message);
-  REQUIRE(agent->has_detector());
+  s = concurrent_views->init(file.data(), file.size(), concurrent.data, concurrent.size);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  REQUIRE(serial_views->has_detector());
+  CHECK_FALSE(serial_views->concurrent_views());
+  CHECK(concurrent_views->concurrent_views());
 
-  lwit_io::Episode episode;
-  const std::string dir = std::string(LWIT_SOURCE_DIR) + "/examples/episodes/heat_potato";
-  REQUIRE_MESSAGE(lwit_io::read_episode(dir, &episode, &error), error);
-  lwit_io::FrameData frame;
-  REQUIRE_MESSAGE(lwit_io::load_frame(episode, 1, &frame, &error), error);
-  const uint8_t* views[lwit::kK];
-  for (int k = 0; k < lwit::kK; ++k) views[k] = frame.images[k].pixels.data();
-  std::vector<const char*> instructions;
-  for (const std::string& t : episode.instructions) instructions.push_back(t.c_str());
-
-  lwit::ThreadPool pool(2);
-  lwit::Executor* executors[3] = {&lwit::serial_executor(), &lwit::serial_executor(), &pool};
-  std::vector<uint8_t> results[3];
-  int64_t allocations[3] = {-1, -1, -1};
-  for (int run = 0; run < 3; ++run) {
-    results[run].reserve(2 << 20);
-    lwit::AgentStepResult r;
-    lwit::Status first_error;
-    {
-      lwit_test::AllocationCounter counter;
-      first_error = agent->begin_episode(episode.goal.c_str(), instructions.data(),
-                                         static_cast<int>(instructions.size()), *executors[run]);
-      if (first_error.ok()) first_error = agent->step(views, *executors[run], &r);
-      allocations[run] = counter.count();
-    }
-    REQUIRE_MESSAGE(first_error.ok(), first_error.message);
-    append_result(r, &results[run]);
-    CHECK(r.views[lwit::kCenter].count > 0);
-    if (r.has_object) CHECK(r.has_mask);
+  Frames episode;
+  load_frames("heat_potato", 2, &episode);
+  lwit::ThreadPool two(2), three(3);
+  ReverseExecutor reverse;
+  struct Run {
+    const char* name;
+    lwit::Agent* agent;
+    lwit::Executor* executor;
+  };
+  const Run runs[] = {
+      {"minimum workspace, 1 thread", serial_views.get(), &lwit::serial_executor()},
+      {"minimum workspace, 2 threads", serial_views.get(), &two},
+      {"concurrent workspace, 1 thread", concurrent_views.get(), &lwit::serial_executor()},
+      {"concurrent workspace, 2 threads", concurrent_views.get(), &two},
+      {"concurrent workspace, 3 threads", concurrent_views.get(), &three},
+      {"concurrent workspace, reverse-order lanes", concurrent_views.get(), &reverse},
+  };
+  std::vector<uint8_t> reference;
+  for (const Run& run : runs) {
+    CAPTURE(run.name);
+    int64_t allocations = -1;
+    int masks = 0;
+    const std::vector<uint8_t> bytes = run_episode(*run.agent, episode, *run.executor, &allocations, &masks);
+    CHECK(allocations == 0);
+    CHECK(masks > 0);  // the step's mask path is covered
+    if (reference.empty()) reference = bytes;
+    CHECK(bytes == reference);
   }
-  CHECK(allocations[0] == 0);
-  CHECK(allocations[1] == 0);
-  CHECK(allocations[2] == 0);
-  CHECK(results[0] == results[1]);
-  CHECK(results[0] == results[2]);
-  MESSAGE("workspace high water ", agent->workspace_high_water(), " of kAgentWorkspaceBytes ",
-          lwit::kAgentWorkspaceBytes);
-  CHECK(agent->workspace_high_water() <= lwit::kAgentWorkspaceBytes);
+  MESSAGE("workspace high water: minimum layout ", serial_views->workspace_high_water(),
+          " of kAgentWorkspaceBytes ", lwit::kAgentWorkspaceBytes, "; concurrent layout ",
+          concurrent_views->workspace_high_water(), " of kAgentConcurrentWorkspaceBytes ",
+          lwit::kAgentConcurrentWorkspaceBytes);
+  CHECK(serial_views->workspace_high_water() <= lwit::kAgentWorkspaceBytes);
+  CHECK(concurrent_views->workspace_high_water() <= lwit::kAgentConcurrentWorkspaceBytes);
+  // The second detector arena was used: the concurrent layout is needed, not just allowed.
+  CHECK(concurrent_views->workspace_high_water() > lwit::kAgentWorkspaceBytes);
 }

@@ -31,14 +31,22 @@
 
 namespace lwit {
 
-// Bytes of the one workspace the agent needs (any alignment). It is the sum of the
-// agent's kept state (detector bindings, the step's detections, mask and policy records,
-// the center view's detection context) and the largest scratch of one step: the detector
-// over one view, or the center view's kept pyramid + the policy or the mask head.
-// runtime/agent/agent_plan.h derives it from the detector's and the policy's constants;
-// agent.cpp checks this value against that derivation at compile time (a public header
-// cannot include the runtime's private detector headers).
+// Bytes of the one workspace the agent needs (any alignment), in two sizes; Agent::init
+// chooses the layout by the size it is given. Both are checked at compile time against
+// their derivation from the detector's and the policy's constants (runtime/agent/
+// agent_plan.h; a public header cannot include the runtime's private detector headers).
+//
+// kAgentWorkspaceBytes, the minimum: the agent's kept state (detector bindings, the step's
+// detections, mask and policy records, the center view's detection context) and the
+// largest scratch of one step with the views detected one after another: the detector over
+// one view, or the center view's kept pyramid + the policy or the mask head.
 constexpr std::size_t kAgentWorkspaceBytes = 48u << 20;  // 48 MiB
+// kAgentConcurrentWorkspaceBytes: the same plus a second detector arena, so that with an
+// executor of 2 or more threads the four side views are detected two at a time (each on
+// one thread with its own arena), then the center view with all threads. Detection is
+// intra-op parallel too, but scales less than whole views do. Results are bit-identical
+// to the minimum layout and to any thread count. With less, views run one at a time.
+constexpr std::size_t kAgentConcurrentWorkspaceBytes = 88u << 20;  // 88 MiB
 
 struct AgentStepResult {
   bool done = false;          // the episode finished in this step: no robot action
@@ -69,7 +77,10 @@ class Agent {
   Agent& operator=(const Agent&) = delete;
 
   // Validates the weight file (ModelFile::open) and binds the detector (when the file has
-  // one) and the policy. workspace: at least kAgentWorkspaceBytes. Ends any episode.
+  // one) and the policy. workspace: at least kAgentWorkspaceBytes; with at least
+  // kAgentConcurrentWorkspaceBytes, steps detect views concurrently on an executor of 2 or
+  // more threads. A null or too small workspace is refused before anything changes (an
+  // initialised agent stays as it was); any other error ends the agent's episode.
   Status init(const void* model, std::size_t model_bytes, void* workspace,
               std::size_t workspace_bytes, const OpenOptions& options = OpenOptions());
 
@@ -90,6 +101,8 @@ class Agent {
 
   bool initialised() const { return state_ != nullptr; }
   bool has_detector() const { return has_detector_; }
+  // The workspace holds two detector arenas (kAgentConcurrentWorkspaceBytes).
+  bool concurrent_views() const { return concurrent_views_; }
   const ModelFile& model() const { return model_; }
   const Policy& policy() const { return policy_; }
   // Bytes of the workspace used so far at most (for tests and sizing).
@@ -103,6 +116,7 @@ class Agent {
   ModelFile model_;
   Policy policy_;
   bool has_detector_ = false;
+  bool concurrent_views_ = false;
   AgentState* state_ = nullptr;   // in the workspace
   uint8_t* scratch_ = nullptr;    // the rest of the workspace
   std::size_t scratch_bytes_ = 0;
