@@ -2,15 +2,19 @@
 // Needs the test fixtures (ctest -R fixtures_model): ${build}/fixtures/model/model.lwt and
 // ${build}/fixtures/detector/<view>/frame.npy (view12 "busy0", 32 detections, unless
 // LWIT_BENCH_VIEW names another view folder). Counter "GFLOPs" = 2 x the stage's
-// multiply-accumulates per second (dense layers only; RoIAlign, NMS and sorting excluded).
+// multiply-accumulates per second (dense layers only; RoIAlign, NMS and sorting excluded);
+// "peak%" = GFLOPs / (threads x the per-core FMA peak): LWIT_PEAK_GFLOPS (per core, default
+// 227, this machine's measured AVX-512 FMA peak per core, issue 6) -- set it for another CPU.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "bench_peak.h"
 #include "core/arena.h"
 #include "detector/detector.h"
 #include "lwit/thread_pool.h"
@@ -25,7 +29,8 @@ struct Setup {
   lwit::DetectorWeights weights;
   lwit_io::NpyArray frame;
   std::vector<unsigned char> workspace =
-      std::vector<unsigned char>(lwit::kDetectorContextBytes + lwit::kDetectorArenaBytes + lwit::kMaskForArenaBytes + 64);
+      std::vector<unsigned char>(lwit::kDetectorContextBytes + lwit::kDetectorArenaBytes +
+                                 std::max(lwit::kMaskForArenaBytes, lwit::kAllMasksArenaBytes) + 64);
   // The view's pyramid and proposals, computed once for the per-stage benchmarks.
   lwit::DetectorContext context;
   std::unique_ptr<lwit::Proposals> proposals{new lwit::Proposals};
@@ -65,8 +70,9 @@ struct Setup {
       return;
     }
     std::fprintf(stderr, "bench_detector: %s: %d proposals, %d detections; workspace: detect %zu B, "
-                 "context %zu B, mask_for %zu B\n", frame_path.c_str(), proposals->count, detections->count,
-                 lwit::kDetectorArenaBytes, lwit::kDetectorContextBytes, lwit::kMaskForArenaBytes);
+                 "context %zu B, mask_for %zu B, all_masks %zu B\n", frame_path.c_str(), proposals->count,
+                 detections->count, lwit::kDetectorArenaBytes, lwit::kDetectorContextBytes, lwit::kMaskForArenaBytes,
+                 lwit::kAllMasksArenaBytes);
     ok = true;
   }
 };
@@ -88,8 +94,8 @@ lwit::Arena stage_arena(Setup& s) {
   return a;
 }
 
-void set_gflops(benchmark::State& state, double macs) {
-  state.counters["GFLOPs"] = benchmark::Counter(2.0 * macs / 1e9, benchmark::Counter::kIsIterationInvariantRate);
+void set_gflops(benchmark::State& state, const lwit_bench::WallTimer& timer, double macs) {
+  lwit_bench::set_gflops(state, timer, macs, int(state.range(0)));
 }
 
 double rpn_head_macs() {
@@ -141,13 +147,14 @@ void BM_DetectAndOneMask(benchmark::State& state) {
 void BM_RpnHead(benchmark::State& state) {
   LWIT_BENCH_SETUP(s);
   std::vector<float> objectness(lwit::kTotalAnchors), deltas(4 * std::size_t(lwit::kTotalAnchors));
+  const lwit_bench::WallTimer timer;
   for (auto _ : state) {
     lwit::Arena a = stage_arena(s);
     const lwit::Status st = lwit::rpn_head(s.weights.rpn, s.context.pyramid, a, ex, objectness.data(),
                                            reinterpret_cast<float(*)[4]>(deltas.data()));
     if (!st.ok()) state.SkipWithError(st.message);
   }
-  set_gflops(state, rpn_head_macs());
+  set_gflops(state, timer, rpn_head_macs());
 }
 
 void BM_RpnFilter(benchmark::State& state) {
@@ -200,13 +207,14 @@ void BM_BoxRoiAlignChw(benchmark::State& state) {
 // RoIAlign (channels-last copy included) + TwoMLPHead + FastRCNNPredictor over all proposals.
 void BM_BoxHead(benchmark::State& state) {
   LWIT_BENCH_SETUP(s);
+  const lwit_bench::WallTimer timer;
   for (auto _ : state) {
     lwit::Arena a = stage_arena(s);
     lwit::BoxHeadOutputs head;
     const lwit::Status st = lwit::run_box_head(s.weights.box_head, s.context.pyramid, *s.proposals, a, ex, &head);
     if (!st.ok()) state.SkipWithError(st.message);
   }
-  set_gflops(state, box_head_macs(s.proposals->count));
+  set_gflops(state, timer, box_head_macs(s.proposals->count));
 }
 
 void BM_Postprocess(benchmark::State& state) {
@@ -234,12 +242,64 @@ void BM_MaskFor(benchmark::State& state) {
     return;
   }
   std::vector<float> prob(lwit::kH * lwit::kW);
+  const lwit_bench::WallTimer timer;
   for (auto _ : state) {
     lwit::Arena a = stage_arena(s);
     const lwit::Status st = lwit::mask_for(s.weights, s.context, 0, a, ex, prob.data(), nullptr);
     if (!st.ok()) state.SkipWithError(st.message);
   }
-  set_gflops(state, mask_macs());
+  set_gflops(state, timer, mask_macs());
+}
+
+// Every detection's mask, the old way: mask_for() once per detection (N = 196 GEMMs).
+void BM_MaskForEach(benchmark::State& state) {
+  LWIT_BENCH_SETUP(s);
+  std::vector<float> prob(std::size_t(lwit::kN) * lwit::kH * lwit::kW);
+  const lwit_bench::WallTimer timer;
+  for (auto _ : state) {
+    lwit::Arena a = stage_arena(s);
+    for (int i = 0; i < s.context.count; ++i) {
+      const lwit::Status st =
+          lwit::mask_for(s.weights, s.context, i, a, ex, prob.data() + std::size_t(i) * lwit::kH * lwit::kW, nullptr);
+      if (!st.ok()) state.SkipWithError(st.message);
+    }
+  }
+  set_gflops(state, timer, s.context.count * mask_macs());
+  state.counters["masks"] = s.context.count;
+}
+
+// Every detection's mask through all_masks(): the mask head batched over kMaskBatch RoIs.
+void BM_AllMasks(benchmark::State& state) {
+  LWIT_BENCH_SETUP(s);
+  std::vector<float> prob(std::size_t(lwit::kN) * lwit::kH * lwit::kW);
+  const lwit_bench::WallTimer timer;
+  for (auto _ : state) {
+    lwit::Arena a = stage_arena(s);
+    const lwit::Status st = lwit::all_masks(s.weights, s.context, a, ex, prob.data(), nullptr);
+    if (!st.ok()) state.SkipWithError(st.message);
+  }
+  set_gflops(state, timer, s.context.count * mask_macs());
+  state.counters["masks"] = s.context.count;
+}
+
+// A whole view with torchvision's full output: detect() + every detection's pasted mask
+// probabilities (compare_torch.py's "32 masks" row against model(images)).
+void BM_DetectAllMasks(benchmark::State& state) {
+  LWIT_BENCH_SETUP(s);
+  lwit::Arena base = stage_arena(s);
+  std::vector<float> prob(std::size_t(lwit::kN) * lwit::kH * lwit::kW);
+  int masks = 0;
+  for (auto _ : state) {
+    lwit::Arena a = base;
+    lwit::ViewDetections d;
+    lwit::DetectorContext c;
+    lwit::Status st = lwit::detect(s.weights, s.frame.u8(), a, ex, &d, &c);
+    if (st.ok()) st = lwit::all_masks(s.weights, c, a, ex, prob.data(), nullptr);
+    if (!st.ok()) state.SkipWithError(st.message);
+    masks = c.count;
+    benchmark::DoNotOptimize(prob.data());
+  }
+  state.counters["masks"] = masks;
 }
 
 }  // namespace
@@ -248,6 +308,7 @@ void BM_MaskFor(benchmark::State& state) {
   BENCHMARK(fn)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()
 LWIT_DETECTOR_BENCH(BM_Detect);
 LWIT_DETECTOR_BENCH(BM_DetectAndOneMask);
+LWIT_DETECTOR_BENCH(BM_DetectAllMasks);
 LWIT_DETECTOR_BENCH(BM_RpnHead);
 LWIT_DETECTOR_BENCH(BM_RpnFilter);
 LWIT_DETECTOR_BENCH(BM_BoxRoiAlign);
@@ -255,5 +316,7 @@ LWIT_DETECTOR_BENCH(BM_BoxRoiAlignChw);
 LWIT_DETECTOR_BENCH(BM_BoxHead);
 LWIT_DETECTOR_BENCH(BM_Postprocess);
 LWIT_DETECTOR_BENCH(BM_MaskFor);
+LWIT_DETECTOR_BENCH(BM_MaskForEach);
+LWIT_DETECTOR_BENCH(BM_AllMasks);
 
 BENCHMARK_MAIN();

@@ -1,12 +1,14 @@
 // Backbone + FPN on one view (preprocessed frame -> pyramid), 1 and 2 threads.
 // Needs the test fixtures (ctest -R fixtures_model): ${build}/fixtures/model/model.lwt and
-// ${build}/fixtures/detector/view12/frame.npy. Counter "GFLOPs" uses the trunk's MACs.
+// ${build}/fixtures/detector/view12/frame.npy. Counter "GFLOPs" uses the trunk's MACs;
+// "peak%" divides it by threads x LWIT_PEAK_GFLOPS (bench_peak.h).
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
 #include <string>
 #include <vector>
 
+#include "bench_peak.h"
 #include "core/arena.h"
 #include "detector/preprocess.h"
 #include "detector/trunk.h"
@@ -72,6 +74,7 @@ void BM_Trunk(benchmark::State& state) {
     return;
   }
   lwit::ThreadPool pool(int(state.range(0)));
+  const lwit_bench::WallTimer timer;
   for (auto _ : state) {
     lwit::Arena arena(setup.workspace.data(), lwit::kTrunkArenaBytes);
     lwit::FpnFeatures pyramid;
@@ -79,7 +82,7 @@ void BM_Trunk(benchmark::State& state) {
     if (!st.ok()) state.SkipWithError(st.message);
     benchmark::DoNotOptimize(pyramid.level[0]);
   }
-  state.counters["GFLOPs"] = benchmark::Counter(2.0 * trunk_macs() / 1e9, benchmark::Counter::kIsIterationInvariantRate);
+  lwit_bench::set_gflops(state, timer, trunk_macs(), int(state.range(0)));
   state.counters["GMACs"] = trunk_macs() / 1e9;
 }
 

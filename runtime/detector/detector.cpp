@@ -128,4 +128,35 @@ Status mask_for(const DetectorWeights& weights, const DetectorContext& context, 
   return status;
 }
 
+Status all_masks(const DetectorWeights& weights, const DetectorContext& context, Arena& arena,
+                 Executor& executor, float* probabilities, uint8_t* binary) {
+  const std::size_t mark = arena.mark();
+  const std::size_t pixels = std::size_t(kH) * kW;
+  float* small = arena.alloc<float>(std::size_t(context.count > 0 ? context.count : 1) * kMaskSide * kMaskSide);
+  if (small == nullptr) {
+    return Status::Error(StatusCode::kWorkspaceTooSmall, "masks: workspace too small (needs %zu bytes)",
+                         kAllMasksArenaBytes);
+  }
+  Status status = mask_probabilities_batch(weights.mask_head, context.pyramid, context.boxes, context.labels,
+                                           context.count, arena, executor, small);
+  float* scratch = nullptr;
+  if (status.ok() && probabilities == nullptr && binary != nullptr) {
+    scratch = arena.alloc<float>(pixels);
+    if (scratch == nullptr) {
+      status = Status::Error(StatusCode::kWorkspaceTooSmall, "masks: workspace too small (needs %zu bytes)",
+                             kAllMasksArenaBytes);
+    }
+  }
+  for (int i = 0; status.ok() && i < context.count; ++i) {
+    float* full = probabilities != nullptr ? probabilities + i * pixels : scratch;
+    if (full == nullptr) break;  // neither output requested
+    paste_mask(small + std::size_t(i) * kMaskSide * kMaskSide, context.boxes[i], kH, kW, full);
+    if (binary != nullptr) {
+      for (std::size_t k = 0; k < pixels; ++k) binary[i * pixels + k] = full[k] > weights.mask_thresh ? 1 : 0;
+    }
+  }
+  arena.release(mark);
+  return status;
+}
+
 }  // namespace lwit

@@ -6,13 +6,15 @@
 //               The view's pyramid stays allocated in the arena, with the detections'
 //               boxes and labels in a DetectorContext, so that ...
 //   mask_for(): ... the mask of any one detection can be computed later (the agent needs
-//               only the selected centre-view detection's mask; SPEC section 2).
+//               only the selected centre-view detection's mask; SPEC section 2);
+//   all_masks(): every detection's mask, the mask head batched (mask_batch.h).
 //
 // Memory: everything comes from the caller's arena; nothing touches the heap. detect()
 // needs kDetectorArenaBytes free and leaves kDetectorContextBytes of them allocated (the
 // preprocessed image and the pyramid, in that order, from the arena's position at the
 // call); release them with arena.release(context.arena_mark) when the context is done.
-// mask_for() needs kMaskForArenaBytes free and releases them before returning.
+// mask_for() needs kMaskForArenaBytes free and releases them before returning; all_masks()
+// kAllMasksArenaBytes.
 //
 // Numerics (how close to torchvision, and why): RoIAlign, the LevelMapper, the anchors, NMS
 // and the box arithmetic round exactly as torchvision's float32 CPU code (these files are
@@ -31,6 +33,7 @@
 
 #include "core/arena.h"
 #include "detector/fpn.h"
+#include "detector/mask_batch.h"
 #include "detector/masks.h"
 #include "detector/postprocess.h"
 #include "detector/preprocess.h"
@@ -89,6 +92,12 @@ Status detect_from_pyramid(const DetectorWeights& weights, const FpnFeatures& py
 Status mask_for(const DetectorWeights& weights, const DetectorContext& context, int index, Arena& arena,
                 Executor& executor, float* probabilities, uint8_t* binary);
 
+// The masks of all context.count detections, bit-identical to mask_for() of each, with
+// the mask head run over kMaskBatch detections at a time (torchvision's full output):
+// probabilities [count][kH * kW] and/or binary [count][kH * kW]; either may be null.
+Status all_masks(const DetectorWeights& weights, const DetectorContext& context, Arena& arena,
+                 Executor& executor, float* probabilities, uint8_t* binary);
+
 namespace detector_plan {
 using trunk_plan::buffer;
 using trunk_plan::max2;
@@ -112,5 +121,10 @@ constexpr std::size_t kDetectorArenaBytes =
 // Free arena bytes mask_for() needs.
 constexpr std::size_t kMaskForArenaBytes = kMaskArenaBytes + detector_plan::buffer(kMaskSide * kMaskSide) +
                                            detector_plan::buffer(std::size_t(kH) * kW) + kAlignment;
+// Free arena bytes all_masks() needs: every detection's 28x28 map, then the batched head's
+// temporaries or (no probabilities output) one pasted mask.
+constexpr std::size_t kAllMasksArenaBytes =
+    detector_plan::buffer(std::size_t(kN) * kMaskSide * kMaskSide) +
+    detector_plan::max2(kMaskBatchArenaBytes, detector_plan::buffer(std::size_t(kH) * kW)) + kAlignment;
 
 }  // namespace lwit
