@@ -25,25 +25,19 @@ bool hier_attention(const ProjectedViews& views, const PolicyEpisodeState& state
   const int ld = views.columns;
   for (int k = 0; k < kK; ++k) {
     float* vk = per_view + k * kD;
-    std::memset(vk, 0, kD * sizeof(float));  // v^k = 0 for an empty view
     const int n = views.count[k];
-    if (n == 0) continue;
+    if (n == 0) {  // v^k = 0 for an empty view
+      std::memset(vk, 0, kD * sizeof(float));
+      continue;
+    }
     const float* v = views.features_t + views.first[k];  // column i of view k: v[c * ld + i]
     const float* key = state.instr_view_keys[k];         // W_s^k s
-    // alpha_i = v^k_i . key, accumulated over the features in order (row by row of v).
-    for (int i = 0; i < n; ++i) alpha[i] = 0.0f;
-    for (int c = 0; c < kD; ++c) {
-      const float* row = v + static_cast<int64_t>(c) * ld;
-      for (int i = 0; i < n; ++i) alpha[i] += row[i] * key[c];
-    }
+    // alpha_i = v^k_i . key = (V^T key)_i; v^k = sum_i alpha_i rho_i v^k_i = V (alpha rho),
+    // with V the view's kD x n block of features_t. A few microseconds: on the caller's thread.
+    gemv_t(kD, n, v, ld, key, alpha, serial_executor());
     softmax(alpha, n, alpha);  // over the valid detections only
     for (int i = 0; i < n; ++i) alpha[i] *= views.scores[k][i];
-    for (int c = 0; c < kD; ++c) {  // v^k = sum_i alpha_i rho_i v^k_i, detections in order
-      const float* row = v + static_cast<int64_t>(c) * ld;
-      float sum = 0.0f;
-      for (int i = 0; i < n; ++i) sum += alpha[i] * row[i];
-      vk[c] = sum;
-    }
+    gemv(kD, n, v, ld, alpha, nullptr, vk, false, serial_executor());
   }
   std::memset(v_t, 0, kD * sizeof(float));
   for (int k = 0; k < kK; ++k) {

@@ -1,4 +1,4 @@
-// The policy's kernels (gemv, gemv_t, linear_rows, lstm_cell, softmax, sigmoid) against
+// The policy's kernels (gemv, gemv_t, linear_rows, lstm_cell(_input_gates), softmax, sigmoid) against
 // their naive versions, and bit-identical for 1, 2 and 3 threads.
 #include <cmath>
 #include <cstring>
@@ -111,6 +111,39 @@ TEST_CASE("lstm_cell matches the naive LSTM cell") {
         check_near(hh.data(), want_h.data(), H, 2e-6f);
         check_near(cc.data(), want_c.data(), H, 2e-6f);
       }
+    }
+  }
+}
+
+TEST_CASE("lstm_cell_input_gates matches the naive LSTM cell and lstm_cell bit for bit") {
+  const int H = 512, input = 512;
+  const float s = 1.0f / std::sqrt(float(H));
+  const auto w_ih = random_vector(std::size_t(4) * H * input, 11, 3 * s);
+  const auto w_hh = random_vector(std::size_t(4) * H * H, 12, 3 * s);
+  const auto b_ih = random_vector(4 * H, 13, s), b_hh = random_vector(4 * H, 14, s);
+  const auto x = random_vector(input, 15), h = random_vector(H, 16), c = random_vector(H, 17, 2.0f);
+  const lwit::LstmCellWeights w{w_ih.data(), w_hh.data(), b_ih.data(), b_hh.data(), input, H};
+  lwit::ThreadPool pool(2);
+  for (bool zero_input : {false, true}) {
+    CAPTURE(zero_input);
+    std::vector<float> want_h(H), want_c(H), gates(4 * H), input_gates(4 * H);
+    const std::vector<float> zeros(input, 0.0f);
+    lwit::reference::lstm_cell(w, zero_input ? zeros.data() : x.data(), h.data(), c.data(),
+                               want_h.data(), want_c.data());
+    // W_ih x as the policy's tables hold it: gemv() of the input.
+    lwit::gemv(4 * H, input, w_ih.data(), input, x.data(), nullptr, input_gates.data(), false,
+               lwit::serial_executor());
+    std::vector<float> plain_h(H), plain_c(H);
+    lwit::lstm_cell(w, zero_input ? nullptr : x.data(), h.data(), c.data(), plain_h.data(),
+                    plain_c.data(), gates.data(), lwit::serial_executor());
+    for (lwit::Executor* ex : {&lwit::serial_executor(), static_cast<lwit::Executor*>(&pool)}) {
+      std::vector<float> hh = h, cc = c;
+      lwit::lstm_cell_input_gates(w, zero_input ? nullptr : input_gates.data(), hh.data(), cc.data(),
+                                  hh.data(), cc.data(), gates.data(), *ex);
+      check_near(hh.data(), want_h.data(), H, 2e-6f);
+      check_near(cc.data(), want_c.data(), H, 2e-6f);
+      CHECK(std::memcmp(hh.data(), plain_h.data(), H * sizeof(float)) == 0);
+      CHECK(std::memcmp(cc.data(), plain_c.data(), H * sizeof(float)) == 0);
     }
   }
 }
