@@ -92,9 +92,11 @@ Status detect_from_pyramid(const DetectorWeights& weights, const FpnFeatures& py
 Status mask_for(const DetectorWeights& weights, const DetectorContext& context, int index, Arena& arena,
                 Executor& executor, float* probabilities, uint8_t* binary);
 
-// The masks of all context.count detections, bit-identical to mask_for() of each, with
-// the mask head run over kMaskBatch detections at a time (torchvision's full output):
-// probabilities [count][kH * kW] and/or binary [count][kH * kW]; either may be null.
+// The masks of all context.count detections (torchvision's full output), the mask head run
+// over kMaskBatch detections at a time (mask_batch.h: its Winograd convs sum in another
+// order than mask_for()'s, with the same agreement with torchvision; deterministic for any
+// thread count): probabilities [count][kH * kW] and/or binary [count][kH * kW]; either may
+// be null.
 Status all_masks(const DetectorWeights& weights, const DetectorContext& context, Arena& arena,
                  Executor& executor, float* probabilities, uint8_t* binary);
 

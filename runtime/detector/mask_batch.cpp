@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "kernels/gemm.h"
+#include "kernels/winograd_conv3x3.h"
 
 namespace lwit {
 namespace {
@@ -20,22 +21,32 @@ void transpose_deconv_weight(const float* weight, float* taps, Executor& executo
   });
 }
 
-// One group of `rois` detections: RoIAlign into `a`, the four convs ping-ponging a <-> b,
-// then per deconvolution tap its GEMM into the free buffer and each RoI's label row.
+// One group of `rois` detections: RoIAlign into `a`, the four convs ping-ponging a <-> b
+// (u: one conv's Winograd-transformed weights), then per deconvolution tap its GEMM into
+// the free buffer and each RoI's label row.
 Status run_group(const MaskHeadWeights& w, const FpnFeatures& features, const float (*boxes)[4],
-                 const int32_t* labels, int rois, const float* taps, float* a, float* b,
+                 const int32_t* labels, int rois, const float* taps, float* u, float* a, float* b,
                  float* tap_logits, Arena& arena, Executor& executor, float* probabilities) {
   Status status = multiscale_roi_align(features, boxes, rois, kMaskPool, a, arena, executor);
-  // RoIAlign writes [roi][c][14][14]; the convs write [c][roi][14][14].
+  const Conv2dShape conv = conv_shape(kFpnChannels, kMaskPool, kMaskPool, kFpnChannels, 3, 1, 1);
+  // RoIAlign and Winograd write [roi][c][14][14], conv2d_batched [c][roi][14][14].
   long channel_stride = kHw, image_stride = long(kFpnChannels) * kHw;
   for (int i = 0; i < 4 && status.ok(); ++i) {
     Conv2dEpilogue epilogue;
     epilogue.bias = w.fcn[i].bias;
     epilogue.relu = true;
-    status = conv2d_batched(conv_shape(kFpnChannels, kMaskPool, kMaskPool, kFpnChannels, 3, 1, 1), rois, a,
-                            channel_stride, image_stride, w.fcn[i].weight, epilogue, b, arena, executor);
-    channel_stride = long(rois) * kHw;
-    image_stride = kHw;
+    if (kMaskWinogradTile != 0) {
+      status = winograd_transform_weights(kMaskWinogradTile, kFpnChannels, kFpnChannels, w.fcn[i].weight, u,
+                                          executor);
+      if (status.ok()) {
+        status = winograd_conv3x3_transformed(kMaskWinogradTile, conv, rois, a, u, epilogue, b, arena, executor);
+      }
+    } else {
+      status = conv2d_batched(conv, rois, a, channel_stride, image_stride, w.fcn[i].weight, epilogue, b, arena,
+                              executor);
+      channel_stride = long(rois) * kHw;
+      image_stride = kHw;
+    }
     float* t = a;
     a = b;
     b = t;
@@ -44,12 +55,12 @@ Status run_group(const MaskHeadWeights& w, const FpnFeatures& features, const fl
   for (int tap = 0; tap < 4 && status.ok(); ++tap) {
     // relu(bias + W_tap^T . x) for the whole group: the deconvolution's output pixels
     // (2y + a, 2x + b) of every RoI, [o][roi][y][x].
-    GemmEpilogue deconv;
+    Conv2dEpilogue deconv;
     deconv.bias = w.deconv_bias;
-    deconv.bias_axis = BiasAxis::kPerRow;
     deconv.relu = true;
-    status = gemm(kFpnChannels, n, kFpnChannels, taps + std::size_t(tap) * kFpnChannels * kFpnChannels,
-                  kFpnChannels, a, n, false, b, n, deconv, arena, executor);
+    status = conv2d_batched(conv_shape(kFpnChannels, kMaskPool, kMaskPool, kFpnChannels, 1, 1, 0), rois, a,
+                            channel_stride, image_stride, taps + std::size_t(tap) * kFpnChannels * kFpnChannels, deconv,
+                            b, arena, executor);
     const int ty = tap / 2, tx = tap % 2;
     for (int r = 0; r < rois && status.ok(); ++r) {
       // The label's 1x1 conv row over this tap's pixels of RoI r.
@@ -89,6 +100,7 @@ Status mask_probabilities_batch(const MaskHeadWeights& w, const FpnFeatures& fea
   if (n == 0) return Status::Ok();
   const std::size_t mark = arena.mark();
   float* taps = arena.alloc<float>(4 * std::size_t(kFpnChannels) * kFpnChannels);
+  float* u = kMaskWinogradTile != 0 ? arena.alloc<float>(mask_batch_plan::kWinogradWeightFloats) : nullptr;
   float* a = arena.alloc<float>(mask_batch_plan::kFpnGroupFloats);
   float* b = arena.alloc<float>(mask_batch_plan::kFpnGroupFloats);
   float* tap_logits = arena.alloc<float>(kHw);
@@ -101,7 +113,7 @@ Status mask_probabilities_batch(const MaskHeadWeights& w, const FpnFeatures& fea
   Status status = Status::Ok();
   for (int first = 0; first < n && status.ok(); first += kMaskBatch) {
     const int rois = n - first < kMaskBatch ? n - first : kMaskBatch;
-    status = run_group(w, features, boxes + first, labels + first, rois, taps, a, b, tap_logits, arena, executor,
+    status = run_group(w, features, boxes + first, labels + first, rois, taps, u, a, b, tap_logits, arena, executor,
                        probabilities + std::size_t(first) * kMaskSide * kMaskSide);
   }
   arena.release(mark);

@@ -1,12 +1,17 @@
 // The batched mask head (detector/mask_batch.h, kernels/conv_batched.h):
 //  - conv2d_batched equals reference::conv2d image by image, exactly, on odd shapes, both
 //    input layouts, every GEMM body, 1/2/3 threads and reversed work order;
-//  - all_masks() equals mask_for() of each detection bit for bit (so test_detector_full's
-//    agreement with torchvision holds for it), on views with 32 and with few detections,
-//    for 1, 2 and 3 threads, within kAllMasksArenaBytes, with no heap allocation.
+//  - the batched head (Winograd F(2,3) convs: not mask_for()'s summation order) agrees with
+//    torchvision with test_heads_stages' and test_detector_full's tolerances: on
+//    torchvision's detections (mask logits, pasted masks) and after detect() on every view;
+//  - all_masks() is bit-identical on 1, 2, 3 threads and whatever else its batch holds,
+//    within kAllMasksArenaBytes, with no heap allocation.
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
+#include <string>
 #include <memory>
 #include <vector>
 
@@ -119,71 +124,176 @@ TEST_CASE("conv2d_batched refuses bad arguments and a small workspace") {
 
 namespace {
 
-std::vector<float> masks_one_by_one(const lwit::DetectorContext& c, lwit::Arena& arena, lwit::Executor& ex) {
-  heads_test::BoundModel& m = heads_test::bound_model();
-  std::vector<float> out(std::size_t(c.count) * lwit::kH * lwit::kW);
-  for (int i = 0; i < c.count; ++i) {
-    const lwit::Status st = lwit::mask_for(m.weights, c, i, arena, ex, &out[std::size_t(i) * lwit::kH * lwit::kW], nullptr);
-    REQUIRE_MESSAGE(st.ok(), st.message);
+double binary_iou(const float* a, const float* b, std::size_t n) {
+  int inter = 0, uni = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    inter += (a[k] > 0.5f) && (b[k] > 0.5f);
+    uni += (a[k] > 0.5f) || (b[k] > 0.5f);
   }
-  return out;
+  return uni ? double(inter) / uni : 1.0;
+}
+
+lwit::FpnFeatures reference_pyramid(const heads_test::FixtureView& v, std::vector<float> (&levels)[lwit::kFpnLevels]) {
+  lwit::FpnFeatures p;
+  for (int l = 0; l < lwit::kFpnLevels; ++l) {
+    levels[l] = heads_test::load_f32(v.dir + "stages/" + (l < 4 ? "fpn." + std::to_string(l) : std::string("fpn.pool")) +
+                                     ".npy");
+    const int side = lwit::fpn_level_size(l);
+    REQUIRE(levels[l].size() == std::size_t(lwit::kFpnChannels) * side * side);
+    p.level[l] = levels[l].data();
+    p.height[l] = p.width[l] = side;
+  }
+  return p;
 }
 
 }  // namespace
 
-TEST_CASE("all_masks equals mask_for of every detection, bit for bit, on 1, 2 and 3 threads") {
+// As test_heads_stages' mask test (same tolerances), for the batched head: torchvision's
+// pyramid and detections in, its mask logits and pasted masks to compare with.
+TEST_CASE("batched mask head on torchvision's detections matches its mask logits and pasted masks") {
   heads_test::BoundModel& m = heads_test::bound_model();
-  std::vector<heads_test::FixtureView> picked;
-  bool full = false, few = false;
+  heads_test::Workspace ws(lwit::kMaskBatchArenaBytes);
+  int checked = 0;
   for (const heads_test::FixtureView& v : heads_test::fixture_views()) {
-    if (!full && v.count == lwit::kN) {
-      full = true;
-      picked.push_back(v);
-    } else if (!few && v.count > 0 && v.count < lwit::kMaskBatch + 3 && v.count != lwit::kMaskBatch) {
-      few = true;
-      picked.push_back(v);
+    if (!v.staged || v.count == 0) continue;
+    std::vector<float> levels[lwit::kFpnLevels];
+    const lwit::FpnFeatures pyramid = reference_pyramid(v, levels);
+    const std::vector<float> boxes = heads_test::load_f32(v.dir + "boxes.npy");
+    const std::vector<float> masks = heads_test::load_f32(v.dir + "masks.npy");
+    const std::vector<float> logits = heads_test::load_f32(v.dir + "stages/mask_logits.npy");
+    const std::vector<int64_t> labels64 = heads_test::load_int(v.dir + "labels.npy");
+    const std::vector<int32_t> labels(labels64.begin(), labels64.end());
+    std::vector<float> prob(std::size_t(v.count) * 28 * 28), full(300 * 300);
+    lwit::Arena arena = ws.arena();
+    const lwit::Status st = lwit::mask_probabilities_batch(m.weights.mask_head, pyramid,
+                                                           reinterpret_cast<const float(*)[4]>(boxes.data()),
+                                                           labels.data(), v.count, arena, lwit::serial_executor(),
+                                                           prob.data());
+    REQUIRE_MESSAGE(st.ok(), st.message);
+    CHECK(arena.high_water() <= lwit::kMaskBatchArenaBytes);
+    const bool all_classes = logits.size() == std::size_t(v.count) * lwit::kC * 28 * 28;
+    REQUIRE((all_classes || logits.size() == std::size_t(v.count) * 28 * 28));
+    double worst_prob = 0.0, worst_pasted = 0.0, worst_iou = 1.0;
+    for (int i = 0; i < v.count; ++i) {
+      const float* l = &logits[(all_classes ? std::size_t(i) * lwit::kC + labels[i] : std::size_t(i)) * 28 * 28];
+      for (int k = 0; k < 28 * 28; ++k) {
+        worst_prob = std::max(worst_prob, std::fabs(double(prob[i * 784 + k]) - 1.0 / (1.0 + std::exp(-double(l[k])))));
+      }
+      lwit::paste_mask(&prob[i * 784], &boxes[4 * i], 300, 300, full.data());
+      const float* want = &masks[std::size_t(i) * 300 * 300];
+      worst_pasted = std::max(worst_pasted, heads_test::max_abs_diff(full.data(), want, full.size()));
+      worst_iou = std::min(worst_iou, binary_iou(full.data(), want, full.size()));
+      ++checked;
     }
+    MESSAGE(v.name << ": batched mask probabilities worst diff " << worst_prob << ", pasted worst diff "
+                   << worst_pasted << ", worst binary IoU " << worst_iou);
+    CHECK(worst_prob < 1e-4);
+    CHECK(worst_pasted < 1e-4);
+    CHECK(worst_iou >= 0.98);
   }
-  REQUIRE(full);
-  REQUIRE(few);
-  heads_test::Workspace ws(lwit::kDetectorArenaBytes + lwit::kMaskForArenaBytes);
+  CHECK(checked > 0);
+}
+
+// As test_detector_full (same matching and mask criterion), with all_masks() for the masks.
+TEST_CASE("detect + all_masks on every fixture view agrees with torchvision's masks") {
+  heads_test::BoundModel& m = heads_test::bound_model();
+  heads_test::Workspace ws(lwit::kDetectorArenaBytes);
   heads_test::Workspace masks_ws(lwit::kAllMasksArenaBytes);  // exactly the stated bound
-  lwit::ThreadPool two(2), three(3);
-  lwit::Executor* executors[3] = {&lwit::serial_executor(), &two, &three};
-  for (const heads_test::FixtureView& v : picked) {
-    INFO(v.name << " (" << v.count << " detections)");
+  lwit::ThreadPool pool(2);
+  double worst_mask = 1.0;
+  int detections = 0;
+  std::vector<float> got(std::size_t(lwit::kN) * lwit::kH * lwit::kW);
+  for (const heads_test::FixtureView& v : heads_test::fixture_views()) {
+    INFO(v.name);
     lwit_io::NpyArray frame = heads_test::load(v.dir + "frame.npy");
     lwit::Arena arena = ws.arena();
     lwit::ViewDetections d;
     lwit::DetectorContext c;
-    REQUIRE(lwit::detect(m.weights, frame.u8(), arena, lwit::serial_executor(), &d, &c).ok());
-    REQUIRE(c.count == v.count);
-    const std::vector<float> want = masks_one_by_one(c, arena, lwit::serial_executor());
-    for (lwit::Executor* ex : executors) {
-      INFO(ex->threads() << " threads");
-      std::vector<float> got(want.size(), -1.0f);
-      std::vector<uint8_t> binary(want.size(), 7), binary_only(want.size(), 7);
-      lwit::Arena after = masks_ws.arena();  // the context stays in `arena`
-      lwit::Status st, st_binary;
-      int64_t allocations = 0;
-      {
-        lwit_test::AllocationCounter counter;
-        st = lwit::all_masks(m.weights, c, after, *ex, got.data(), binary.data());
-        st_binary = lwit::all_masks(m.weights, c, after, *ex, nullptr, binary_only.data());
-        allocations = counter.count();
+    REQUIRE(lwit::detect(m.weights, frame.u8(), arena, pool, &d, &c).ok());
+    lwit::Arena masks_arena = masks_ws.arena();
+    lwit::Status st;
+    int64_t allocations = 0;
+    {
+      lwit_test::AllocationCounter counter;
+      st = lwit::all_masks(m.weights, c, masks_arena, pool, got.data(), nullptr);
+      allocations = counter.count();
+    }
+    REQUIRE_MESSAGE(st.ok(), st.message);
+    CHECK(allocations == 0);
+    CHECK(masks_arena.used() == 0);
+    CHECK(masks_arena.high_water() <= lwit::kAllMasksArenaBytes);
+    const std::vector<float> boxes = heads_test::load_f32(v.dir + "boxes.npy");
+    const std::vector<float> scores = heads_test::load_f32(v.dir + "scores.npy");
+    const std::vector<float> masks = heads_test::load_f32(v.dir + "masks.npy");
+    const std::vector<int64_t> labels = heads_test::load_int(v.dir + "labels.npy");
+    REQUIRE(d.count == int(scores.size()));
+    std::vector<bool> used(d.count, false);
+    for (int i = 0; i < d.count; ++i) {
+      INFO("detection " << i);
+      int j = -1;
+      for (int k0 = 0; k0 < d.count && j < 0; ++k0) {
+        const int k = k0 == 0 ? i : (k0 <= i ? k0 - 1 : k0);  // i first, then the others
+        if (used[k] || d.labels[k] != labels[i]) continue;
+        if (k != i && std::fabs(double(scores[k]) - scores[i]) > 1e-4) continue;
+        if (heads_test::box_iou(d.boxes[k], &boxes[4 * i]) >= 0.99) j = k;
       }
-      REQUIRE_MESSAGE(st.ok(), st.message);
-      REQUIRE_MESSAGE(st_binary.ok(), st_binary.message);
-      CHECK(allocations == 0);
-      CHECK(after.used() == 0);
-      CHECK(after.high_water() <= lwit::kAllMasksArenaBytes);
-      CHECK(std::memcmp(got.data(), want.data(), want.size() * sizeof(float)) == 0);
-      bool binary_ok = true;
-      for (std::size_t k = 0; k < want.size(); ++k)
-        binary_ok &= binary[k] == (want[k] > m.weights.mask_thresh ? 1 : 0) && binary_only[k] == binary[k];
-      CHECK(binary_ok);
+      REQUIRE_MESSAGE(j >= 0, "no detection with label " << labels[i] << " and IoU >= 0.99");
+      used[j] = true;
+      const double iou = binary_iou(&got[std::size_t(j) * lwit::kH * lwit::kW], &masks[std::size_t(i) * lwit::kH * lwit::kW],
+                                    std::size_t(lwit::kH) * lwit::kW);
+      CHECK(iou >= 0.98);
+      worst_mask = std::min(worst_mask, iou);
+      ++detections;
     }
   }
+  MESSAGE(detections << " detections: worst mask IoU " << worst_mask);
+}
+
+TEST_CASE("all_masks is bit-identical on 1, 2 and 3 threads and whatever the batch holds") {
+  heads_test::BoundModel& m = heads_test::bound_model();
+  const heads_test::FixtureView* full = nullptr;
+  const std::vector<heads_test::FixtureView> views = heads_test::fixture_views();
+  for (const heads_test::FixtureView& v : views)
+    if (!full && v.count == lwit::kN) full = &v;
+  REQUIRE(full != nullptr);
+  heads_test::Workspace ws(lwit::kDetectorArenaBytes);
+  heads_test::Workspace masks_ws(lwit::kAllMasksArenaBytes);
+  lwit_io::NpyArray frame = heads_test::load(full->dir + "frame.npy");
+  lwit::Arena arena = ws.arena();
+  lwit::ViewDetections d;
+  lwit::DetectorContext c;
+  REQUIRE(lwit::detect(m.weights, frame.u8(), arena, lwit::serial_executor(), &d, &c).ok());
+  const std::size_t pixels = std::size_t(lwit::kH) * lwit::kW;
+  std::vector<float> want(lwit::kN * pixels);
+  lwit::Arena a0 = masks_ws.arena();
+  REQUIRE(lwit::all_masks(m.weights, c, a0, lwit::serial_executor(), want.data(), nullptr).ok());
+  lwit::ThreadPool two(2), three(3);
+  lwit_test::ReverseExecutor reverse;
+  lwit::Executor* executors[3] = {&two, &three, &reverse};
+  for (lwit::Executor* ex : executors) {
+    INFO(ex->threads() << " threads");
+    std::vector<float> got(want.size(), -1.0f);
+    std::vector<uint8_t> binary(want.size(), 7), binary_only(want.size(), 7);
+    lwit::Arena a = masks_ws.arena();
+    REQUIRE(lwit::all_masks(m.weights, c, a, *ex, got.data(), binary.data()).ok());
+    REQUIRE(lwit::all_masks(m.weights, c, a, *ex, nullptr, binary_only.data()).ok());
+    CHECK(std::memcmp(got.data(), want.data(), want.size() * sizeof(float)) == 0);
+    bool binary_ok = true;
+    for (std::size_t k = 0; k < want.size(); ++k)
+      binary_ok &= binary[k] == (want[k] > m.weights.mask_thresh ? 1 : 0) && binary_only[k] == binary[k];
+    CHECK(binary_ok);
+  }
+  // A detection's mask does not depend on the others in its batch: the last 5 alone.
+  lwit::DetectorContext tail = c;
+  tail.count = 5;
+  for (int i = 0; i < 5; ++i) {
+    for (int k = 0; k < 4; ++k) tail.boxes[i][k] = c.boxes[lwit::kN - 5 + i][k];
+    tail.labels[i] = c.labels[lwit::kN - 5 + i];
+  }
+  std::vector<float> got(5 * pixels);
+  lwit::Arena a = masks_ws.arena();
+  REQUIRE(lwit::all_masks(m.weights, tail, a, two, got.data(), nullptr).ok());
+  CHECK(std::memcmp(got.data(), &want[(lwit::kN - 5) * pixels], got.size() * sizeof(float)) == 0);
 }
 
 TEST_CASE("all_masks reports a too small workspace and a bad label") {
