@@ -35,8 +35,19 @@ foreach(isa ${LWIT_KERNEL_ISAS})
       COMPILE_OPTIONS "${LWIT_ISA_FLAGS_${isa}};-ffp-contract=fast")
     string(TOUPPER ${isa} ISA)
     list(APPEND LWIT_ISA_DEFINES LWIT_HAVE_${ISA}=1)
+    # The policy's gemv body for this ISA, where there is one (kernels/gemv_body.h): not
+    # FMA-contracted, as gemv.cpp's plain body, so that all give the same bits.
+    set(gemv_body ${CMAKE_CURRENT_SOURCE_DIR}/kernels/${LWIT_ISA_DIR}/gemv_body_${isa}.cpp)
+    if(EXISTS ${gemv_body})
+      list(APPEND LWIT_RUNTIME_SOURCES ${gemv_body})
+      set_source_files_properties(${gemv_body} PROPERTIES
+        COMPILE_OPTIONS "${LWIT_ISA_FLAGS_${isa}};-ffp-contract=off")
+      list(APPEND LWIT_GEMV_DEFINES LWIT_HAVE_GEMV_${ISA}=1)
+    endif()
   endif()
 endforeach()
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/kernels/gemv.cpp PROPERTIES
+  COMPILE_DEFINITIONS "${LWIT_GEMV_DEFINES}" COMPILE_OPTIONS -ffp-contract=off)
 # The bodies this build has, best first: tests/ runs the kernel tests once per body.
 set(LWIT_KERNEL_ISAS ${LWIT_KERNEL_ISAS} PARENT_SCOPE)
 

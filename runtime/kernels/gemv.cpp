@@ -2,6 +2,9 @@
 
 #include <cstdint>
 
+#include "kernels/dispatch.h"
+#include "kernels/gemv_body.h"
+
 namespace lwit {
 namespace {
 
@@ -57,15 +60,49 @@ float dot(const float* a, const float* b, int n) {
   return reduce_lanes(acc) + tail;
 }
 
+namespace gemv_detail {
+namespace {
+
+void plain_rows(const float* W, int64_t ldw, const float* x, int cols, const float* bias, float* y,
+                bool accumulate, int64_t r0, int64_t r1) {
+  for (int64_t r = r0; r < r1; ++r) {
+    float v = dot(W + r * ldw, x, cols);
+    if (bias) v += bias[r];
+    y[r] = accumulate ? y[r] + v : v;
+  }
+}
+
+// The body of the ISA kernels/dispatch.h made active (the plain one where this build has
+// no gemv body for it: runtime/CMakeLists.txt defines LWIT_HAVE_GEMV_<ISA>).
+const GemvBody& active_body() {
+  switch (kernels::active_isa()) {
+#if defined(LWIT_HAVE_GEMV_AVX512)
+    case kernels::Isa::kAvx512:
+      return kGemvBodyAvx512;
+#endif
+#if defined(LWIT_HAVE_GEMV_AVX2)
+    case kernels::Isa::kAvx2:
+      return kGemvBodyAvx2;
+#endif
+    default:
+      return kGemvBodyPlain;
+  }
+}
+
+}  // namespace
+
+const GemvBody kGemvBodyPlain = {"plain", &plain_rows};
+
+}  // namespace gemv_detail
+
+const char* gemv_body_name() { return gemv_detail::active_body().name; }
+
 void gemv(int rows, int cols, const float* W, int ldw, const float* x, const float* bias,
           float* y, bool accumulate, Executor& executor) {
+  const gemv_detail::GemvBody& body = gemv_detail::active_body();
   // ~64 rows per work item: enough work to be worth a thread hand-off.
   parallel_for(executor, rows, 64, [&](int64_t begin, int64_t end) {
-    for (int64_t r = begin; r < end; ++r) {
-      float v = dot(W + r * ldw, x, cols);
-      if (bias) v += bias[r];
-      y[r] = accumulate ? y[r] + v : v;
-    }
+    body.rows(W, ldw, x, cols, bias, y, accumulate, begin, end);
   });
 }
 

@@ -1,11 +1,13 @@
 // The policy's kernels (gemv, gemv_t, linear_rows, lstm_cell(_input_gates), softmax, sigmoid) against
-// their naive versions, and bit-identical for 1, 2 and 3 threads.
+// their naive versions, and bit-identical for 1, 2 and 3 threads and for every gemv body
+// (plain, AVX2, AVX-512: kernels/gemv_body.h).
 #include <cmath>
 #include <cstring>
 #include <random>
 #include <vector>
 
 #include "doctest/doctest.h"
+#include "kernels/dispatch.h"
 #include "kernels/gemv.h"
 #include "kernels/lstm_cell.h"
 #include "kernels/reference/gemv.h"
@@ -15,6 +17,8 @@
 #include "lwit/thread_pool.h"
 
 namespace {
+
+using lwit::kernels::Isa;
 
 std::vector<float> random_vector(std::size_t n, uint32_t seed, float scale = 1.0f) {
   std::mt19937 rng(seed);
@@ -40,7 +44,7 @@ void check_near(const float* a, const float* b, std::size_t n, float tol) {
 
 }  // namespace
 
-TEST_CASE("gemv, gemv_t and linear_rows match the naive versions at any thread count") {
+TEST_CASE("gemv, gemv_t and linear_rows match the naive versions on every body and thread count") {
   lwit::ThreadPool pool2(2), pool3(3);
   lwit::Executor* executors[] = {&lwit::serial_executor(), &pool2, &pool3};
   const int shapes[][2] = {{1, 1}, {13, 512}, {119, 512}, {2048, 1155}, {512, 1024}, {37, 17}, {631, 512}};
@@ -65,6 +69,11 @@ TEST_CASE("gemv, gemv_t and linear_rows match the naive versions at any thread c
                                  want_rows.data(), rows);
 
     std::vector<float> first, first_t, first_rows;
+    // Every gemv body this build and CPU have (plain first), each on every executor: the
+    // same bits as the plain body on one thread.
+    for (Isa isa : {Isa::kPlain, Isa::kAvx2, Isa::kAvx512, Isa::kNeon}) {
+    if (!lwit::kernels::set_isa(isa)) continue;
+    CAPTURE(lwit::gemv_body_name());
     for (lwit::Executor* ex : executors) {
       std::vector<float> y(rows), y_acc(rows, 0.5f), y_t(cols), y_rows(std::size_t(n) * rows);
       lwit::gemv(rows, cols, W.data(), ldw, x.data(), bias.data(), y.data(), false, *ex);
@@ -84,7 +93,9 @@ TEST_CASE("gemv, gemv_t and linear_rows match the naive versions at any thread c
         CHECK(std::memcmp(first_rows.data(), y_rows.data(), y_rows.size() * sizeof(float)) == 0);
       }
     }
+    }
   }
+  lwit::kernels::set_isa(lwit::kernels::best_isa());
 }
 
 TEST_CASE("lstm_cell matches the naive LSTM cell") {

@@ -1,0 +1,31 @@
+// What gemv() (kernels/gemv.h) hands to a compiled body, one per instruction set
+// (gemv.cpp holds the plain one; x86/gemv_body_avx2.cpp, x86/gemv_body_avx512.cpp), each
+// its own translation unit with its own flags; gemv() runs the body of the ISA that
+// kernels/dispatch.h made active.
+//
+// Every body computes the same numbers as the plain one, bit for bit: each output is
+// gemv.h's dot product (16 lanes over the 16-aligned part of the columns, each lane a
+// running sum of products in column order, a separate multiply and add: the bodies and
+// gemv.cpp are built with -ffp-contract=off; then the sequential tail and the fixed
+// reduction tree). Plain data only, as gemm_body.h (no inline code shared with an
+// ISA-flagged file).
+#pragma once
+
+#include <cstdint>
+
+namespace lwit {
+namespace gemv_detail {
+
+struct GemvBody {
+  const char* name;
+  // y[r] = (accumulate ? y[r] : 0) + dot(W[r], x) + (bias ? bias[r] : 0), r in [r0, r1).
+  void (*rows)(const float* W, int64_t ldw, const float* x, int cols, const float* bias, float* y,
+               bool accumulate, int64_t r0, int64_t r1);
+};
+
+extern const GemvBody kGemvBodyPlain;
+extern const GemvBody kGemvBodyAvx2;
+extern const GemvBody kGemvBodyAvx512;
+
+}  // namespace gemv_detail
+}  // namespace lwit

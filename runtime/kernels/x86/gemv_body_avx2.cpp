@@ -1,0 +1,74 @@
+// The AVX2 gemv body: four weight rows at a time, two ymm of 8 lanes per row (the 16
+// lanes of gemv.h's dot product), so that eight independent sums share each load of x.
+// Built with -mavx2 -mfma -ffp-contract=off (runtime/CMakeLists.txt); run only when the
+// CPU reports AVX2 and FMA (kernels/dispatch.h). Nothing here but static functions and the
+// exported GemvBody.
+#include <immintrin.h>
+
+#include "kernels/gemv_body.h"
+
+namespace lwit {
+namespace gemv_detail {
+namespace {
+
+constexpr int kLanes = 16;
+
+// gemv.h's reduction tree over the 16 lanes (lo = lanes 0..7, hi = 8..15), then the tail.
+float finish(__m256 lo, __m256 hi, float tail) {
+  alignas(32) float a[kLanes];
+  _mm256_store_ps(a, lo);
+  _mm256_store_ps(a + 8, hi);
+  float s8[8];
+  for (int j = 0; j < 8; ++j) s8[j] = a[j] + a[j + 8];
+  float s4[4];
+  for (int j = 0; j < 4; ++j) s4[j] = s8[j] + s8[j + 4];
+  return ((s4[0] + s4[2]) + (s4[1] + s4[3])) + tail;
+}
+
+// Rows w[0..R) of one group: out[q] = dot(w[q], x).
+template <int R>
+void dots(const float* const* w, const float* x, int cols, float* out) {
+  __m256 lo[R], hi[R];
+  for (int q = 0; q < R; ++q) lo[q] = hi[q] = _mm256_setzero_ps();
+  int i = 0;
+  for (; i + kLanes <= cols; i += kLanes) {
+    const __m256 x_lo = _mm256_loadu_ps(x + i), x_hi = _mm256_loadu_ps(x + i + 8);
+    for (int q = 0; q < R; ++q) {
+      lo[q] = _mm256_add_ps(lo[q], _mm256_mul_ps(_mm256_loadu_ps(w[q] + i), x_lo));
+      hi[q] = _mm256_add_ps(hi[q], _mm256_mul_ps(_mm256_loadu_ps(w[q] + i + 8), x_hi));
+    }
+  }
+  for (int q = 0; q < R; ++q) {
+    float tail = 0.0f;
+    for (int k = i; k < cols; ++k) tail += w[q][k] * x[k];
+    out[q] = finish(lo[q], hi[q], tail);
+  }
+}
+
+void rows(const float* W, int64_t ldw, const float* x, int cols, const float* bias, float* y,
+          bool accumulate, int64_t r0, int64_t r1) {
+  int64_t r = r0;
+  auto store = [&](int64_t row, float v) {
+    if (bias) v += bias[row];
+    y[row] = accumulate ? y[row] + v : v;
+  };
+  for (; r + 4 <= r1; r += 4) {
+    const float* w[4] = {W + r * ldw, W + (r + 1) * ldw, W + (r + 2) * ldw, W + (r + 3) * ldw};
+    float out[4];
+    dots<4>(w, x, cols, out);
+    for (int q = 0; q < 4; ++q) store(r + q, out[q]);
+  }
+  for (; r < r1; ++r) {
+    const float* w[1] = {W + r * ldw};
+    float out[1];
+    dots<1>(w, x, cols, out);
+    store(r, out[0]);
+  }
+}
+
+}  // namespace
+
+const GemvBody kGemvBodyAvx2 = {"avx2", &rows};
+
+}  // namespace gemv_detail
+}  // namespace lwit

@@ -1,0 +1,70 @@
+// The AVX-512 gemv body: four weight rows at a time, one zmm of 16 lanes per row (the
+// lanes of gemv.h's dot product), so that four independent sums share each load of x.
+// Built with -mavx512f -ffp-contract=off (runtime/CMakeLists.txt); run only when the
+// CPU reports AVX-512F (kernels/dispatch.h). Nothing here but static functions and the
+// exported GemvBody.
+#include <immintrin.h>
+
+#include "kernels/gemv_body.h"
+
+namespace lwit {
+namespace gemv_detail {
+namespace {
+
+constexpr int kLanes = 16;
+
+// gemv.h's reduction tree over the 16 lanes, then the tail.
+float finish(__m512 acc, float tail) {
+  alignas(64) float a[kLanes];
+  _mm512_store_ps(a, acc);
+  float s8[8];
+  for (int j = 0; j < 8; ++j) s8[j] = a[j] + a[j + 8];
+  float s4[4];
+  for (int j = 0; j < 4; ++j) s4[j] = s8[j] + s8[j + 4];
+  return ((s4[0] + s4[2]) + (s4[1] + s4[3])) + tail;
+}
+
+// Rows w[0..R) of one group: out[q] = dot(w[q], x).
+template <int R>
+void dots(const float* const* w, const float* x, int cols, float* out) {
+  __m512 acc[R];
+  for (int q = 0; q < R; ++q) acc[q] = _mm512_setzero_ps();
+  int i = 0;
+  for (; i + kLanes <= cols; i += kLanes) {
+    const __m512 xv = _mm512_loadu_ps(x + i);
+    for (int q = 0; q < R; ++q) acc[q] = _mm512_add_ps(acc[q], _mm512_mul_ps(_mm512_loadu_ps(w[q] + i), xv));
+  }
+  for (int q = 0; q < R; ++q) {
+    float tail = 0.0f;
+    for (int k = i; k < cols; ++k) tail += w[q][k] * x[k];
+    out[q] = finish(acc[q], tail);
+  }
+}
+
+void rows(const float* W, int64_t ldw, const float* x, int cols, const float* bias, float* y,
+          bool accumulate, int64_t r0, int64_t r1) {
+  int64_t r = r0;
+  auto store = [&](int64_t row, float v) {
+    if (bias) v += bias[row];
+    y[row] = accumulate ? y[row] + v : v;
+  };
+  for (; r + 4 <= r1; r += 4) {
+    const float* w[4] = {W + r * ldw, W + (r + 1) * ldw, W + (r + 2) * ldw, W + (r + 3) * ldw};
+    float out[4];
+    dots<4>(w, x, cols, out);
+    for (int q = 0; q < 4; ++q) store(r + q, out[q]);
+  }
+  for (; r < r1; ++r) {
+    const float* w[1] = {W + r * ldw};
+    float out[1];
+    dots<1>(w, x, cols, out);
+    store(r, out[0]);
+  }
+}
+
+}  // namespace
+
+const GemvBody kGemvBodyAvx512 = {"avx512", &rows};
+
+}  // namespace gemv_detail
+}  // namespace lwit
