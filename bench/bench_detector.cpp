@@ -2,7 +2,8 @@
 // Needs the test fixtures (ctest -R fixtures_model): ${build}/fixtures/model/model.lwt and
 // ${build}/fixtures/detector/<view>/frame.npy (view12 "busy0", 32 detections, unless
 // LWIT_BENCH_VIEW names another view folder). Counter "GFLOPs" = 2 x the stage's
-// multiply-accumulates per second (dense layers only; RoIAlign, NMS and sorting excluded);
+// multiply-accumulates per second (dense layers only, counted as direct convolutions even
+// where Winograd does fewer: all_masks; RoIAlign, NMS and sorting excluded);
 // "peak%" = GFLOPs / (threads x the per-core FMA peak): LWIT_PEAK_GFLOPS (per core, default
 // 227, this machine's measured AVX-512 FMA peak per core, issue 6) -- set it for another CPU.
 #include <benchmark/benchmark.h>

@@ -83,6 +83,24 @@ void pack_batched_im2col(const void* ctx, int k0, int kc, int n0, int cols, floa
   }
 }
 
+// 1x1, stride 1, no padding: an image's pixels are contiguous per channel, so a panel is at
+// most a few runs split at image boundaries.
+void pack_batched_pointwise(const void* ctx, int k0, int kc, int n0, int cols, float* dst) {
+  const BatchedIm2col& g = *static_cast<const BatchedIm2col*>(ctx);
+  for (int j = 0; j < cols;) {
+    const int n = n0 + j, r = n / g.out_hw, p = n % g.out_hw;
+    const int length = cols - j < g.out_hw - p ? cols - j : g.out_hw - p;
+    const float* src = g.input + long(r) * g.image_stride + p + long(k0) * g.channel_stride;
+    for (int k = 0; k < kc; ++k, src += g.channel_stride) {
+      float* d = dst + long(k) * kNr + j;
+      for (int t = 0; t < length; ++t) d[t] = src[t];
+    }
+    j += length;
+  }
+  for (int k = 0; k < kc; ++k)
+    for (int j = cols; j < kNr; ++j) dst[long(k) * kNr + j] = 0.0f;
+}
+
 bool valid(const Conv2dShape& s, int images) {
   return images >= 1 && s.in_c >= 1 && s.in_h >= 1 && s.in_w >= 1 && s.out_c >= 1 && s.kernel_h >= 1 &&
          s.kernel_w >= 1 && s.stride_h >= 1 && s.stride_w >= 1 && s.pad_h >= 0 && s.pad_w >= 0 &&
@@ -114,7 +132,9 @@ Status conv2d_batched(const Conv2dShape& s, int images, const float* input, long
   ep.relu = epilogue.relu;
   const BatchedIm2col im{input, channel_stride, image_stride, s, s.out_w(), out_hw};
   gemm_detail::PackB pack;
-  pack.pack_panel = &pack_batched_im2col;
+  const bool pointwise = s.kernel_h == 1 && s.kernel_w == 1 && s.stride_h == 1 && s.stride_w == 1 &&
+                         s.pad_h == 0 && s.pad_w == 0;
+  pack.pack_panel = pointwise ? &pack_batched_pointwise : &pack_batched_im2col;
   pack.ctx = &im;
   return gemm_detail::gemm_packed(s.out_c, n, s.k_size(), weight, s.k_size(), pack, output, n, ep,
                                   scratch, executor);
