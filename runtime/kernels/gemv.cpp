@@ -72,6 +72,15 @@ void plain_rows(const float* W, int64_t ldw, const float* x, int cols, const flo
   }
 }
 
+void plain_columns(const float* W, int64_t ldw, const float* x, int rows, float* y, int c0, int c1) {
+  for (int c = c0; c < c1; ++c) y[c] = 0.0f;
+  for (int r = 0; r < rows; ++r) {
+    const float xr = x[r];
+    const float* w = W + r * ldw;
+    for (int c = c0; c < c1; ++c) y[c] += w[c] * xr;
+  }
+}
+
 // The body of the ISA kernels/dispatch.h made active (the plain one where this build has
 // no gemv body for it: runtime/CMakeLists.txt defines LWIT_HAVE_GEMV_<ISA>).
 const GemvBody& active_body() {
@@ -91,7 +100,7 @@ const GemvBody& active_body() {
 
 }  // namespace
 
-const GemvBody kGemvBodyPlain = {"plain", &plain_rows};
+const GemvBody kGemvBodyPlain = {"plain", &plain_rows, &plain_columns};
 
 }  // namespace gemv_detail
 
@@ -108,19 +117,14 @@ void gemv(int rows, int cols, const float* W, int ldw, const float* x, const flo
 
 void gemv_t(int rows, int cols, const float* W, int ldw, const float* x, float* y,
             Executor& executor) {
-  // Split over output columns in blocks of 64; each y[c] accumulates rows in order.
+  const gemv_detail::GemvBody& body = gemv_detail::active_body();
+  // Work items are blocks of 64 columns; a thread takes its blocks as one strip, so that
+  // each row of W is read once per thread (each y[c] accumulates rows in order).
   const int64_t blocks = (cols + 63) / 64;
   parallel_for(executor, blocks, 1, [&](int64_t begin, int64_t end) {
-    for (int64_t b = begin; b < end; ++b) {
-      const int c0 = static_cast<int>(b * 64);
-      const int c1 = c0 + 64 < cols ? c0 + 64 : cols;
-      for (int c = c0; c < c1; ++c) y[c] = 0.0f;
-      for (int r = 0; r < rows; ++r) {
-        const float xr = x[r];
-        const float* w = W + static_cast<int64_t>(r) * ldw;
-        for (int c = c0; c < c1; ++c) y[c] += w[c] * xr;
-      }
-    }
+    const int c0 = static_cast<int>(begin * 64);
+    const int c1 = end * 64 < cols ? static_cast<int>(end * 64) : cols;
+    body.columns(W, ldw, x, rows, y, c0, c1);
   });
 }
 

@@ -21,6 +21,9 @@ struct GemvBody {
   // y[r] = (accumulate ? y[r] : 0) + dot(W[r], x) + (bias ? bias[r] : 0), r in [r0, r1).
   void (*rows)(const float* W, int64_t ldw, const float* x, int cols, const float* bias, float* y,
                bool accumulate, int64_t r0, int64_t r1);
+  // y[c] = sum_r W[r][c] x[r] for c in [c0, c1), r = 0, 1, ... rows - 1 in order (one
+  // running sum per column: the same bits at any vector width).
+  void (*columns)(const float* W, int64_t ldw, const float* x, int rows, float* y, int c0, int c1);
 };
 
 extern const GemvBody kGemvBodyPlain;

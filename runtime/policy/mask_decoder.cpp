@@ -37,18 +37,13 @@ bool mask_decoder(const PolicyWeights& w, const float* x_t, int ld, int n, const
   linear(w.mdec_key, x_t, ld, false, k);
   linear(w.mdec_value, x_t, ld, false, v);
 
-  // weights[i][j] = softmax_j(q_i . k_j / sqrt(d)), the dot products over the features in order.
-  for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < n; ++j) weights[i * kN + j] = 0.0f;
-  }
+  // weights[i][j] = softmax_j(q_i . k_j / sqrt(d)): Q (row-major, the transpose of q, into
+  // the attended buffer before its use) times k.
+  float* q_rows = attended;
   for (int c = 0; c < kD; ++c) {
-    const float* qc = q + c * n;
-    const float* kc = k + c * n;
-    for (int i = 0; i < n; ++i) {
-      float* row = weights + i * kN;
-      for (int j = 0; j < n; ++j) row[j] += qc[i] * kc[j];
-    }
+    for (int i = 0; i < n; ++i) q_rows[i * kD + c] = q[c * n + i];
   }
+  gemm(n, n, kD, q_rows, kD, k, n, false, weights, kN, GemmEpilogue(), scratch, executor);
   const float scale = std::sqrt(static_cast<float>(kD));
   for (int i = 0; i < n; ++i) {
     float* row = weights + i * kN;

@@ -62,9 +62,22 @@ void rows(const float* W, int64_t ldw, const float* x, int cols, const float* bi
   }
 }
 
+void columns(const float* W, int64_t ldw, const float* x, int rows, float* y, int c0, int c1) {
+  for (int c = c0; c < c1; ++c) y[c] = 0.0f;
+  for (int r = 0; r < rows; ++r) {
+    const float* w = W + r * ldw;
+    const __m512 xr = _mm512_set1_ps(x[r]);
+    int c = c0;
+    for (; c + 16 <= c1; c += 16) {
+      _mm512_storeu_ps(y + c, _mm512_add_ps(_mm512_loadu_ps(y + c), _mm512_mul_ps(_mm512_loadu_ps(w + c), xr)));
+    }
+    for (; c < c1; ++c) y[c] += w[c] * x[r];
+  }
+}
+
 }  // namespace
 
-const GemvBody kGemvBodyAvx512 = {"avx512", &rows};
+const GemvBody kGemvBodyAvx512 = {"avx512", &rows, &columns};
 
 }  // namespace gemv_detail
 }  // namespace lwit
