@@ -104,7 +104,6 @@ Tap bilinear_tap(int dst, int out_size) {
 }  // namespace
 
 void paste_mask(const float* probabilities, const float box[4], int image_h, int image_w, float* out) {
-  for (int i = 0; i < image_h * image_w; ++i) out[i] = 0.0f;
   // expand_masks + expand_boxes, then .to(int64) (truncation toward zero).
   float padded[kPadded * kPadded];
   for (int y = 0; y < kPadded; ++y) {
@@ -120,24 +119,29 @@ void paste_mask(const float* probabilities, const float box[4], int image_h, int
   const float y_c = (box[3] + box[1]) * 0.5f;
   const int64_t bx0 = int64_t(x_c - w_half), bx1 = int64_t(x_c + w_half);
   const int64_t by0 = int64_t(y_c - h_half), by1 = int64_t(y_c + h_half);
-  // paste_mask_in_image: resize to (h, w) = box size + 1, paste the part inside the image.
+  // paste_mask_in_image: resize to (h, w) = box size + 1, paste the part inside the image,
+  // zeros elsewhere: rows [y_0, y_end) x columns [x_0, x_end) are the pasted part.
   const int64_t w = bx1 - bx0 + 1 > 1 ? bx1 - bx0 + 1 : 1;
   const int64_t h = by1 - by0 + 1 > 1 ? by1 - by0 + 1 : 1;
   const int64_t x_0 = bx0 > 0 ? bx0 : 0, x_1 = bx1 + 1 < image_w ? bx1 + 1 : image_w;
   const int64_t y_0 = by0 > 0 ? by0 : 0, y_1 = by1 + 1 < image_h ? by1 + 1 : image_h;
-  for (int64_t y = y_0; y < y_1; ++y) {
-    const int64_t row = y - by0;  // in [0, h)
-    if (row >= h) break;
-    const Tap ty = bilinear_tap(int(row), int(h));
-    for (int64_t x = x_0; x < x_1; ++x) {
-      const int64_t col = x - bx0;
-      if (col >= w) break;
-      const Tap tx = bilinear_tap(int(col), int(w));
+  const int64_t x_end = x_1 < bx0 + w ? x_1 : bx0 + w, y_end = y_1 < by0 + h ? y_1 : by0 + h;
+  for (int64_t y = 0; y < image_h; ++y) {
+    float* row_out = out + y * image_w;
+    if (y < y_0 || y >= y_end || x_0 >= x_end) {
+      for (int64_t x = 0; x < image_w; ++x) row_out[x] = 0.0f;
+      continue;
+    }
+    for (int64_t x = 0; x < x_0; ++x) row_out[x] = 0.0f;
+    const Tap ty = bilinear_tap(int(y - by0), int(h));
+    for (int64_t x = x_0; x < x_end; ++x) {
+      const Tap tx = bilinear_tap(int(x - bx0), int(w));
       // As the channels-last CPU kernel: four products with the combined weights.
       const float w00 = ty.l0 * tx.l0, w01 = ty.l0 * tx.l1, w10 = ty.l1 * tx.l0, w11 = ty.l1 * tx.l1;
-      out[y * image_w + x] = padded[ty.i0 * kPadded + tx.i0] * w00 + padded[ty.i0 * kPadded + tx.i1] * w01 +
-                             padded[ty.i1 * kPadded + tx.i0] * w10 + padded[ty.i1 * kPadded + tx.i1] * w11;
+      row_out[x] = padded[ty.i0 * kPadded + tx.i0] * w00 + padded[ty.i0 * kPadded + tx.i1] * w01 +
+                   padded[ty.i1 * kPadded + tx.i0] * w10 + padded[ty.i1 * kPadded + tx.i1] * w11;
     }
+    for (int64_t x = x_end; x < image_w; ++x) row_out[x] = 0.0f;
   }
 }
 
