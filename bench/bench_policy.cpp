@@ -1,7 +1,8 @@
 // Policy speed: episode start (language encoders over the goal and instructions) and one
 // step on K views of N = 32 detections each (the projection of all detections plus the
 // policy timesteps it runs). Inputs are the policy fixtures (run ctest -R fixtures_policy
-// first). Reports ms per policy timestep as a counter.
+// first). Reports ms per policy timestep as a counter, and the gemv body that ran (the
+// GEMM's ISA: LWIT_ISA is not read here; the widest the CPU has).
 //
 //   bench_policy [--benchmark_filter=...]   (threads: the /1 and /2 variants)
 #include <benchmark/benchmark.h>
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "json.h"
+#include "kernels/gemv.h"
 #include "lwit/policy.h"
 #include "lwit/thread_pool.h"
 #include "mapped_file.h"
@@ -128,6 +130,7 @@ void run_steps(benchmark::State& state, bool empty_views) {
       state.ResumeTiming();
     }
   }
+  state.SetLabel(std::string("gemv body ") + lwit::gemv_body_name());
   state.counters["timesteps"] = static_cast<double>(timesteps);
   // Seconds per policy timestep (over real time: see UseRealTime below).
   state.counters["per_timestep"] = benchmark::Counter(
