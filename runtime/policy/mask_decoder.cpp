@@ -9,51 +9,63 @@
 
 namespace lwit {
 
-bool mask_decoder(const PolicyWeights& w, const float* x_t, int ld, int n, const float* s,
-                  const float* q_a, const float* q_o, float* p_mask, Arena& scratch,
-                  Executor& executor) {
+void mask_decoder_tables(const PolicyWeights& w, PolicyTables* tables, Executor& executor) {
+  float column[kD];
+  for (int a = 0; a < kD; ++a) {  // row a of W_q^T W_k = sum_c W_q[c][a] W_k[c][.]
+    for (int c = 0; c < kD; ++c) column[c] = w.mdec_query.weight[c * kD + a];
+    gemv_t(kD, kD, w.mdec_key.weight, kD, column, tables->mdec_query_key[a], executor);
+  }
+  gemv_t(kD, kD, w.mdec_key.weight, kD, w.mdec_query.bias, tables->mdec_key_bias, executor);
+  for (int a = 0; a < kD; ++a) {  // row a of W W_v = sum_c W[a][c] W_v[c][.]
+    gemv_t(kD, kD, w.mdec_value.weight, kD, w.mdec_fc.weight + a * kD, tables->mdec_fc_value[a],
+           executor);
+  }
+  gemv(kD, kD, w.mdec_fc.weight, kD, w.mdec_value.bias, w.mdec_fc.bias, tables->mdec_fc_bias, false,
+       executor);
+}
+
+bool mask_decoder(const PolicyWeights& w, const PolicyTables& tables, const float* x_t, int ld,
+                  int n, const float* s, const float* q_a, const float* q_o, float* p_mask,
+                  Arena& scratch, Executor& executor) {
   const std::size_t mark = scratch.mark();
-  // Feature-major (kD x n, n floats apart) except the attention weights (n x n, kN apart).
-  float* q = scratch.alloc<float>(kN * kD);
-  float* k = scratch.alloc<float>(kN * kD);
-  float* v = scratch.alloc<float>(kN * kD);
-  float* attended = scratch.alloc<float>(kN * kD);
+  // Feature-major (kD x n, n floats apart) except x_rows (n x kD) and the attention
+  // weights (n x n, kN apart).
+  float* keys = scratch.alloc<float>(kN * kD);      // W_q^T W_k X
+  float* x_rows = scratch.alloc<float>(kN * kD);    // X^T
+  float* attended = scratch.alloc<float>(kN * kD);  // X weights^T
   float* x_hat = scratch.alloc<float>(kN * kD);
   float* weights = scratch.alloc<float>(kN * kN);
+  float* key_bias = scratch.alloc<float>(kN);       // (W_k^T b_q) . x_j
   float* guide = scratch.alloc<float>(kMaskGuide);
   float* u = scratch.alloc<float>(kD);
   if (scratch.failed()) return false;
 
-  // out = relu?(W . in + b) over the n columns of in (its rows ld_in apart). Through gemm
-  // (its scratch is taken after ours, and reserved by the caller); cannot fail on these sizes.
-  auto linear = [&](const PolicyWeights::Linear& l, const float* in, int ld_in, bool relu, float* out) {
-    GemmEpilogue ep;
-    ep.bias = l.bias;
-    ep.bias_axis = BiasAxis::kPerRow;
-    ep.relu = relu;
-    gemm(kD, n, kD, l.weight, kD, in, ld_in, false, out, n, ep, scratch, executor);
-  };
-  linear(w.mdec_query, x_t, ld, false, q);
-  linear(w.mdec_key, x_t, ld, false, k);
-  linear(w.mdec_value, x_t, ld, false, v);
-
-  // weights[i][j] = softmax_j(q_i . k_j / sqrt(d)): Q (row-major, the transpose of q, into
-  // the attended buffer before its use) times k.
-  float* q_rows = attended;
+  // Through gemm (its scratch is taken after ours, and reserved by the caller); none of
+  // these can fail on these sizes.
+  GemmEpilogue none;
+  gemm(kD, n, kD, &tables.mdec_query_key[0][0], kD, x_t, ld, false, keys, n, none, scratch, executor);
+  // weights[i][j] = softmax_j((x_i . keys_j + key_bias_j) / sqrt(d)) = softmax_j(q_i . k_j / sqrt(d)).
   for (int c = 0; c < kD; ++c) {
-    for (int i = 0; i < n; ++i) q_rows[i * kD + c] = q[c * n + i];
+    const float* xc = x_t + static_cast<int64_t>(c) * ld;
+    for (int i = 0; i < n; ++i) x_rows[i * kD + c] = xc[i];
   }
-  gemm(n, n, kD, q_rows, kD, k, n, false, weights, kN, GemmEpilogue(), scratch, executor);
+  gemm(n, n, kD, x_rows, kD, keys, n, false, weights, kN, none, scratch, executor);
+  gemv_t(kD, n, x_t, ld, tables.mdec_key_bias, key_bias, serial_executor());
   const float scale = std::sqrt(static_cast<float>(kD));
   for (int i = 0; i < n; ++i) {
     float* row = weights + i * kN;
-    for (int j = 0; j < n; ++j) row[j] /= scale;
+    for (int j = 0; j < n; ++j) row[j] = (row[j] + key_bias[j]) / scale;
     softmax(row, n, row);
   }
-  // attended[c][i] = sum_j v[c][j] weights[i][j]: V . weights^T.
-  gemm(kD, n, n, v, n, weights, kN, true, attended, n, GemmEpilogue(), scratch, executor);
-  linear(w.mdec_fc, attended, n, true, x_hat);  // ReLU(A W^T + b) ...
-  for (int c = 0; c < kD; ++c) {                // ... + X (after the ReLU)
+  // attended[c][i] = sum_j x_t[c][j] weights[i][j]: X . weights^T.
+  gemm(kD, n, n, x_t, ld, weights, kN, true, attended, n, none, scratch, executor);
+  // X^ = ReLU(W A^T + b) + X = ReLU((W W_v) attended + (W b_v + b)) + X (after the ReLU).
+  GemmEpilogue fc;
+  fc.bias = tables.mdec_fc_bias;
+  fc.bias_axis = BiasAxis::kPerRow;
+  fc.relu = true;
+  gemm(kD, n, kD, &tables.mdec_fc_value[0][0], kD, attended, n, false, x_hat, n, fc, scratch, executor);
+  for (int c = 0; c < kD; ++c) {
     const float* xc = x_t + static_cast<int64_t>(c) * ld;
     float* out = x_hat + c * n;
     for (int i = 0; i < n; ++i) out[i] += xc[i];
@@ -64,11 +76,7 @@ bool mask_decoder(const PolicyWeights& w, const float* x_t, int ld, int n, const
   std::memcpy(guide + kD, q_a, kNA * sizeof(float));
   std::memcpy(guide + kD + kNA, q_o, kNO * sizeof(float));
   gemv_t(kMaskGuide, kD, w.mdec_bilinear, kD, guide, u, executor);
-  for (int i = 0; i < n; ++i) p_mask[i] = 0.0f;
-  for (int c = 0; c < kD; ++c) {
-    const float* xc = x_hat + c * n;
-    for (int i = 0; i < n; ++i) p_mask[i] += xc[i] * u[c];
-  }
+  gemv_t(kD, n, x_hat, n, u, p_mask, serial_executor());  // p_mask[i] = x_hat_i . u
   for (int i = 0; i < n; ++i) p_mask[i] = sigmoid(p_mask[i]);
   scratch.release(mark);
   return true;

@@ -10,15 +10,19 @@ namespace lwit {
 
 constexpr int kMaskGuide = kD + kNA + kNO;  // g^m
 constexpr std::size_t kMaskDecoderScratchBytes =
-    (5 * kN * kD + kN * kN + kMaskGuide + kD) * sizeof(float) + 9 * kAlignment;
+    (5 * kN * kD + kN * kN + kMaskGuide + kD + kN) * sizeof(float) + 9 * kAlignment;
 
 // p_mask[0..n) for the n >= 1 detections whose features are the columns of x_t (feature-
 // major: kD rows, ld floats apart; see ProjectedViews). Every intermediate is feature-major
 // too, so that each linear layer is one weight-major product W . X (the weight streamed,
 // the few detections packed). Returns false when the arena is too small.
 // Takes kMaskDecoderScratchBytes + gemm_scratch_bytes() from the arena.
-bool mask_decoder(const PolicyWeights& w, const float* x_t, int ld, int n, const float* s,
-                  const float* q_a, const float* q_o, float* p_mask, Arena& scratch,
-                  Executor& executor);
+// With the folded products of tables (PolicyTables, mask_decoder_tables()).
+bool mask_decoder(const PolicyWeights& w, const PolicyTables& tables, const float* x_t, int ld,
+                  int n, const float* s, const float* q_a, const float* q_o, float* p_mask,
+                  Arena& scratch, Executor& executor);
+
+// W_q^T W_k, W_k^T b_q, W W_v and W b_v + b (PolicyTables), row by row with gemv_t / gemv.
+void mask_decoder_tables(const PolicyWeights& w, PolicyTables* tables, Executor& executor);
 
 }  // namespace lwit

@@ -184,7 +184,7 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
     rec.mask_det = -1;
     rec.p_mask_count = 0;
     if (weights_.action_kinds[rec.action] == ActionKind::kManip && views[kCenter].count > 0) {
-      mask_decoder(weights_, projected.features_t + projected.first[kCenter], projected.columns,
+      mask_decoder(weights_, tables_, projected.features_t + projected.first[kCenter], projected.columns,
                    views[kCenter].count, s, q_a, q_o, rec.p_mask, arena, executor);
       rec.p_mask_count = views[kCenter].count;
       rec.mask_det = argmax(rec.p_mask, rec.p_mask_count);

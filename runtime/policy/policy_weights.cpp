@@ -4,6 +4,7 @@
 
 #include "lwit/policy.h"
 #include "policy/instruction_decoder.h"
+#include "policy/mask_decoder.h"
 #include "policy/tokenizer.h"
 
 namespace lwit {
@@ -122,8 +123,10 @@ Status Policy::bind(const ModelFile& model) {
   }
   model_ = &model;
   weights_ = w;
-  // The tables are a few ms of gemv on one thread, once per model (bind has no executor).
+  // The tables are some tens of ms of gemv on one thread, once per model (bind has no
+  // executor).
   instruction_decoder_tables(weights_, &tables_, serial_executor());
+  mask_decoder_tables(weights_, &tables_, serial_executor());
   longest_word_ = longest;
   state_ = PolicyEpisodeState();
   return Status::Ok();

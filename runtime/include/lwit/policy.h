@@ -13,7 +13,7 @@
 // Never allocates, never throws. All working memory is the caller's workspace (at least
 // kPolicyWorkspaceBytes, any alignment: it is aligned inside); the episode state lives in
 // the Policy object itself (a plain struct, state()), with products of the weights that
-// bind() computes once (tables(), about 1 MiB). Results are bit-identical for any
+// bind() computes once (tables(), about 3 MiB). Results are bit-identical for any
 // executor / thread count. step() with caller-filled ViewDetections is the
 // "bring your own perception" path.
 #pragma once
@@ -91,10 +91,21 @@ struct PolicyEpisodeState {
 // matrices, computed once by bind() (a cache of the model, not episode state). The
 // instruction decoder's LSTM inputs are embedding rows (E_a[a], E_o[o]), so W_ih x is one
 // of N_A (N_O) vectors: a timestep reads 8 KiB here instead of W_ih (4 MiB per cell).
-// Each entry is the same dot products gemv() would compute, so results do not change.
+// Each entry is the dot product gemv() would compute, so these gates do not change.
+//
+// The mask decoder's linear layers fold pairwise (real-arithmetic identities; the float
+// results differ from the layer-by-layer products in the last bits only): with q_i, k_j
+// the query and key of detections i, j, softmax_j(q_i . k_j) = softmax_j(x_i . (W_q^T W_k
+// x_j) + (W_k^T b_q) . x_j) (terms of i alone cancel in the softmax), and, the attention
+// weights of a row summing to 1, W (sum_j a_ij (W_v x_j + b_v)) + b = (W W_v) (sum_j a_ij
+// x_j) + (W b_v + b). Two d x d products per call instead of four.
 struct PolicyTables {
   float idec_action_inputs[kNA][4 * kD];  // W_ih^ia E_a[a]
   float idec_object_inputs[kNO][4 * kD];  // W_ih^io E_o[o]
+  float mdec_query_key[kD][kD];           // W_q^T W_k
+  float mdec_key_bias[kD];                // W_k^T b_q
+  float mdec_fc_value[kD][kD];            // W W_v
+  float mdec_fc_bias[kD];                 // W b_v + b
 };
 
 // Pointers to the policy tensors inside the mapped weight file (PyTorch layouts).
@@ -149,7 +160,7 @@ class Policy {
   PolicyWeights weights_{};
   uint32_t longest_word_ = 0;  // bytes of the longest vocabulary word
   PolicyEpisodeState state_{};
-  PolicyTables tables_{};  // about 1 MiB: a Policy (or Agent) is best kept static or on the heap
+  PolicyTables tables_{};  // about 3 MiB: a Policy (or Agent) is best kept static or on the heap
 };
 
 }  // namespace lwit
