@@ -21,64 +21,100 @@ void transpose_deconv_weight(const float* weight, float* taps, Executor& executo
   });
 }
 
-// One group of `rois` detections: RoIAlign into `a`, the four convs ping-ponging a <-> b
-// (u: one conv's Winograd-transformed weights), then per deconvolution tap its GEMM into
-// the free buffer and each RoI's label row.
-Status run_group(const MaskHeadWeights& w, const FpnFeatures& features, const float (*boxes)[4],
-                 const int32_t* labels, int rois, const float* taps, float* u, float* a, float* b,
-                 float* tap_logits, Arena& arena, Executor& executor, float* probabilities) {
-  Status status = multiscale_roi_align(features, boxes, rois, kMaskPool, a, arena, executor);
-  const Conv2dShape conv = conv_shape(kFpnChannels, kMaskPool, kMaskPool, kFpnChannels, 3, 1, 1);
-  // RoIAlign and Winograd write [roi][c][14][14], conv2d_batched [c][roi][14][14].
-  long channel_stride = kHw, image_stride = long(kFpnChannels) * kHw;
-  for (int i = 0; i < 4 && status.ok(); ++i) {
-    Conv2dEpilogue epilogue;
-    epilogue.bias = w.fcn[i].bias;
-    epilogue.relu = true;
-    if (kMaskWinogradTile != 0) {
-      status = winograd_transform_weights(kMaskWinogradTile, kFpnChannels, kFpnChannels, w.fcn[i].weight, u,
-                                          executor);
-      if (status.ok()) {
-        status = winograd_conv3x3_transformed(kMaskWinogradTile, conv, rois, a, u, epilogue, b, arena, executor);
-      }
-    } else {
-      status = conv2d_batched(conv, rois, a, channel_stride, image_stride, w.fcn[i].weight, epilogue, b, arena,
-                              executor);
-      channel_stride = long(rois) * kHw;
-      image_stride = kHw;
-    }
-    float* t = a;
-    a = b;
-    b = t;
-  }
-  const int n = rois * kHw;
+// One worker's RoIs [r0, r1) of the group: buffers are RoI-major [roi][c][14][14], so its
+// slice of each is contiguous.
+struct Slice {
+  int r0 = 0, r1 = 0;
+  Arena scratch;
+  float* tap_logits = nullptr;
+  Status status;
+};
+
+// Conv i (Winograd weights u) of the slice's RoIs: in -> out.
+Status conv_stage(const MaskHeadWeights& w, int i, const float* u, const float* in, float* out, Slice& s) {
+  const std::size_t row = std::size_t(kFpnChannels) * kHw;
+  Conv2dEpilogue epilogue;
+  epilogue.bias = w.fcn[i].bias;
+  epilogue.relu = true;
+  return winograd_conv3x3_transformed(kMaskWinogradTile, conv_shape(kFpnChannels, kMaskPool, kMaskPool, kFpnChannels,
+                                                                    3, 1, 1),
+                                      s.r1 - s.r0, in + s.r0 * row, u, epilogue, out + s.r0 * row, s.scratch,
+                                      serial_executor());
+}
+
+// The deconvolution taps of the slice's RoIs (each tap's output [o][roi][y][x] into the
+// slice of `free`) and the labels' logits rows, scattered into probabilities.
+Status predictor_stage(const MaskHeadWeights& w, const int32_t* labels, const float* taps, const float* in,
+                       float* free, Slice& s, float* probabilities) {
+  const std::size_t row = std::size_t(kFpnChannels) * kHw;
+  const int rois = s.r1 - s.r0, n = rois * kHw;
+  float* tap_out = free + s.r0 * row;
+  Status status;
   for (int tap = 0; tap < 4 && status.ok(); ++tap) {
-    // relu(bias + W_tap^T . x) for the whole group: the deconvolution's output pixels
-    // (2y + a, 2x + b) of every RoI, [o][roi][y][x].
     Conv2dEpilogue deconv;
     deconv.bias = w.deconv_bias;
     deconv.relu = true;
-    status = conv2d_batched(conv_shape(kFpnChannels, kMaskPool, kMaskPool, kFpnChannels, 1, 1, 0), rois, a,
-                            channel_stride, image_stride, taps + std::size_t(tap) * kFpnChannels * kFpnChannels, deconv,
-                            b, arena, executor);
+    status = conv2d_batched(conv_shape(kFpnChannels, kMaskPool, kMaskPool, kFpnChannels, 1, 1, 0), rois,
+                            in + s.r0 * row, kHw, long(row), taps + std::size_t(tap) * kFpnChannels * kFpnChannels,
+                            deconv, tap_out, s.scratch, serial_executor());
     const int ty = tap / 2, tx = tap % 2;
     for (int r = 0; r < rois && status.ok(); ++r) {
-      // The label's 1x1 conv row over this tap's pixels of RoI r.
+      const int label = labels[s.r0 + r];
       GemmEpilogue logit;
-      logit.bias = w.logits.bias + labels[r];
+      logit.bias = w.logits.bias + label;
       logit.bias_axis = BiasAxis::kPerRow;
-      status = gemm(1, kHw, kFpnChannels, w.logits.weight + std::size_t(labels[r]) * kFpnChannels, kFpnChannels,
-                    b + std::size_t(r) * kHw, n, false, tap_logits, kHw, logit, arena, executor);
-      float* out = probabilities + std::size_t(r) * kMaskSide * kMaskSide;
+      status = gemm(1, kHw, kFpnChannels, w.logits.weight + std::size_t(label) * kFpnChannels, kFpnChannels,
+                    tap_out + std::size_t(r) * kHw, n, false, s.tap_logits, kHw, logit, s.scratch,
+                    serial_executor());
+      float* out = probabilities + std::size_t(s.r0 + r) * kMaskSide * kMaskSide;
       for (int y = 0; y < kMaskPool; ++y) {
-        for (int x = 0; x < kMaskPool; ++x) out[(2 * y + ty) * kMaskSide + 2 * x + tx] = tap_logits[y * kMaskPool + x];
+        for (int x = 0; x < kMaskPool; ++x) out[(2 * y + ty) * kMaskSide + 2 * x + tx] = s.tap_logits[y * kMaskPool + x];
       }
     }
   }
   if (status.ok()) {
-    for (int i = 0; i < rois * kMaskSide * kMaskSide; ++i) {
+    for (int i = s.r0 * kMaskSide * kMaskSide; i < s.r1 * kMaskSide * kMaskSide; ++i) {
       probabilities[i] = 1.0f / (1.0f + std::exp(-probabilities[i]));  // torch.sigmoid's formula
     }
+  }
+  return status;
+}
+
+Status first_error(const Slice* slices, int count) {
+  for (int k = 0; k < count; ++k)
+    if (!slices[k].status.ok()) return slices[k].status;
+  return Status::Ok();
+}
+
+// One group of `rois` detections: RoIAlign into `a` (all threads), then per conv its weight
+// transform (all threads) and the slices' Winograd convs a -> b (a slice per thread), then
+// the slices' predictors.
+Status run_group(const MaskHeadWeights& w, const FpnFeatures& features, const float (*boxes)[4],
+                 const int32_t* labels, int rois, const float* taps, float* u, float* a, float* b, Slice* slices,
+                 int workers, Arena& arena, Executor& executor, float* probabilities) {
+  if (workers > rois) workers = rois;
+  for (int k = 0; k < workers; ++k) {
+    slices[k].r0 = rois * k / workers;
+    slices[k].r1 = rois * (k + 1) / workers;
+  }
+  Status status = multiscale_roi_align(features, boxes, rois, kMaskPool, a, arena, executor);
+  for (int i = 0; i < 4 && status.ok(); ++i) {
+    status = winograd_transform_weights(kMaskWinogradTile, kFpnChannels, kFpnChannels, w.fcn[i].weight, u, executor);
+    if (!status.ok()) break;
+    parallel_for(executor, workers, 1, [&](int64_t begin, int64_t end) {
+      for (int64_t k = begin; k < end; ++k) slices[k].status = conv_stage(w, i, u, a, b, slices[k]);
+    });
+    status = first_error(slices, workers);
+    float* t = a;
+    a = b;
+    b = t;
+  }
+  if (status.ok()) {
+    parallel_for(executor, workers, 1, [&](int64_t begin, int64_t end) {
+      for (int64_t k = begin; k < end; ++k)
+        slices[k].status = predictor_stage(w, labels, taps, a, b, slices[k], probabilities);
+    });
+    status = first_error(slices, workers);
   }
   return status;
 }
@@ -100,10 +136,17 @@ Status mask_probabilities_batch(const MaskHeadWeights& w, const FpnFeatures& fea
   if (n == 0) return Status::Ok();
   const std::size_t mark = arena.mark();
   float* taps = arena.alloc<float>(4 * std::size_t(kFpnChannels) * kFpnChannels);
-  float* u = kMaskWinogradTile != 0 ? arena.alloc<float>(mask_batch_plan::kWinogradWeightFloats) : nullptr;
+  float* u = arena.alloc<float>(mask_batch_plan::kWinogradWeightFloats);
   float* a = arena.alloc<float>(mask_batch_plan::kFpnGroupFloats);
   float* b = arena.alloc<float>(mask_batch_plan::kFpnGroupFloats);
-  float* tap_logits = arena.alloc<float>(kHw);
+  int workers = executor.threads();
+  workers = workers < 1 ? 1 : (workers > kMaskWorkers ? kMaskWorkers : workers);
+  Slice slices[kMaskWorkers];
+  for (int k = 0; k < workers; ++k) {
+    void* base = arena.alloc_bytes(mask_batch_plan::kSliceScratch);
+    slices[k].scratch = Arena(base, base != nullptr ? mask_batch_plan::kSliceScratch : 0);
+    slices[k].tap_logits = slices[k].scratch.alloc<float>(kHw);
+  }
   if (arena.failed()) {
     arena.release(mark);
     return Status::Error(StatusCode::kWorkspaceTooSmall, "masks: workspace too small (needs %zu bytes)",
@@ -113,8 +156,8 @@ Status mask_probabilities_batch(const MaskHeadWeights& w, const FpnFeatures& fea
   Status status = Status::Ok();
   for (int first = 0; first < n && status.ok(); first += kMaskBatch) {
     const int rois = n - first < kMaskBatch ? n - first : kMaskBatch;
-    status = run_group(w, features, boxes + first, labels + first, rois, taps, u, a, b, tap_logits, arena, executor,
-                       probabilities + std::size_t(first) * kMaskSide * kMaskSide);
+    status = run_group(w, features, boxes + first, labels + first, rois, taps, u, a, b, slices, workers, arena,
+                       executor, probabilities + std::size_t(first) * kMaskSide * kMaskSide);
   }
   arena.release(mark);
   return status;

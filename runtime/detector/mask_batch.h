@@ -1,12 +1,17 @@
 // The mask branch (masks.h) for many detections at once: the detections go through the
-// head kMaskBatch at a time, every layer over all of the group's RoIs together (GEMMs
-// with RoIs x 196 columns instead of 196), so the micro-kernel runs at full width:
+// head kMaskBatch at a time, every layer over many RoIs together (GEMMs with RoIs x 196
+// columns, or RoIs x 49 Winograd tiles, instead of one RoI's), so the micro-kernel runs
+// at full width:
 //
-//   MultiScaleRoIAlign 14x14 of the group's boxes -> [roi][256][14][14]
-//   4 x (3x3 conv 256 + ReLU): Winograd F(2,3) over the batch of RoIs (kMaskWinogradTile)
+//   MultiScaleRoIAlign 14x14 of the group's boxes -> [roi][256][14][14]   (all threads)
+//   per conv: its Winograd weight transform                                (all threads)
+//             3x3 conv 256 + ReLU, Winograd F(2,3) over a slice of RoIs    (a slice per thread)
 //   ConvTranspose2d k2 s2 + ReLU: per tap (a, b) one GEMM W_ab^T [256 x 256] . x [256 x rois*196]
-//     (conv2d_batched 1x1)
-//   the label's 1x1 logits row per RoI and tap, scattered to (2y + a, 2x + b), sigmoid.
+//     (conv2d_batched 1x1), the label's 1x1 logits row per RoI and tap, scattered to
+//     (2y + a, 2x + b), sigmoid                                            (a slice per thread)
+//
+// The slices (kMaskWorkers at most, contiguous RoIs) run whole layers alone on their own
+// scratch, so a pass has a handful of barriers instead of one per GEMM.
 //
 // Numerics: RoIAlign, the deconvolution, the logits and the sigmoid are mask_probabilities()'s
 // exactly; the Winograd convs sum in another order (torchvision parity as mask_for's: see
@@ -30,17 +35,21 @@
 
 namespace lwit {
 
-// The 3x3 convs of the batched head: Winograd F(2,3) (kernels/winograd_conv3x3.h; 2.25x
-// fewer multiplies), or 0: conv2d_batched, one GEMM over all RoIs' im2col columns (then
-// bit-identical to mask_for()). Measured on view12's 32 masks, 1 thread, CPU time, loaded
-// machine: direct 247 ms, F(2,3) 177 ms, F(4,3) 252 ms (14x14 pads to 16x16 in 4x4 tiles).
-// F(2,3) keeps torchvision parity (test_mask_batch: probabilities within 2.5e-6).
+// The 3x3 convs of the batched head run as Winograd F(2,3) (kernels/winograd_conv3x3.h;
+// 2.25x fewer multiplies than direct). Measured on view12's 32 masks, 1 thread, CPU time,
+// loaded machine: direct (conv2d_batched over all RoIs) 247 ms, F(2,3) 177 ms, F(4,3)
+// 252 ms (14x14 pads to 16x16 in 4x4 tiles). F(2,3) keeps torchvision parity
+// (test_mask_batch: probabilities within 2.5e-6, mask_for's direct convs 6.1e-6).
 constexpr int kMaskWinogradTile = 2;
 
-// Detections per pass through the head: with Winograd, a whole view's (kN), so that each
-// conv's weights are transformed once per call; direct, 8 (8 x 196 = 1568 GEMM columns
-// already run at the micro-kernel's speed).
-constexpr int kMaskBatch = kMaskWinogradTile != 0 ? kN : 8;
+// Detections per pass through the head: a whole view's (kN), so that each conv's weights
+// are transformed once per call.
+constexpr int kMaskBatch = kN;
+
+// Threads that run a pass: each takes a contiguous share of the RoIs through every layer
+// alone (no barrier per GEMM), with its own scratch; more threads than this help only the
+// RoIAlign and the weight transforms.
+constexpr int kMaskWorkers = 2;
 
 // The 28x28 mask probabilities of labels[i] for boxes[i] (image coordinates), i < n, into
 // probabilities[i * 784 ...]. Temporaries from `arena` (kMaskBatchArenaBytes), released
@@ -55,18 +64,18 @@ using trunk_plan::buffer;
 using trunk_plan::max2;
 constexpr std::size_t kHw = std::size_t(kMaskPool) * kMaskPool;
 constexpr std::size_t kFpnGroupFloats = std::size_t(kFpnChannels) * kMaskBatch * kHw;  // one activation buffer
-constexpr std::size_t kWinogradWeightFloats =
-    kMaskWinogradTile ? winograd_weight_floats(kMaskWinogradTile, kFpnChannels, kFpnChannels) : 0;
-constexpr std::size_t kWinogradScratch =
-    kMaskWinogradTile ? winograd_conv3x3_transformed_scratch_bytes(kMaskWinogradTile, kFpnChannels, kFpnChannels) : 0;
-// One conv's Winograd weights, the transposed deconvolution weights [4 taps][256 out][256 in],
-// two activation buffers of a group (the second one then holds a deconvolution tap's
-// output), one RoI-tap's logits; then the scratch of whichever op runs (RoIAlign's sample
-// tables, a GEMM's packed block or the Winograd blocks).
-constexpr std::size_t kTemps =
-    (kMaskWinogradTile ? buffer(kWinogradWeightFloats) : 0) + buffer(4 * std::size_t(kFpnChannels) * kFpnChannels) +
-    2 * buffer(kFpnGroupFloats) + buffer(kHw) +
-    max2(max2(roi_heads_plan::roi_align_tables(kMaskPool), conv2d_batched_scratch_bytes()), kWinogradScratch);
+constexpr std::size_t kWinogradWeightFloats = winograd_weight_floats(kMaskWinogradTile, kFpnChannels, kFpnChannels);
+// A worker's scratch: its Winograd blocks, or a GEMM's packed block and one RoI-tap's logits.
+constexpr std::size_t kSliceScratch =
+    (buffer(kHw) + max2(winograd_conv3x3_transformed_scratch_bytes(kMaskWinogradTile, kFpnChannels, kFpnChannels),
+                        conv2d_batched_scratch_bytes()) +
+     kAlignment - 1) / kAlignment * kAlignment;
+// The transposed deconvolution weights [4 taps][256 out][256 in], one conv's Winograd
+// weights, two activation buffers of a group (the second one then holds the deconvolution
+// taps' outputs), the workers' scratch; then RoIAlign's sample tables.
+constexpr std::size_t kTemps = buffer(4 * std::size_t(kFpnChannels) * kFpnChannels) + buffer(kWinogradWeightFloats) +
+                               2 * buffer(kFpnGroupFloats) + kMaskWorkers * kSliceScratch +
+                               roi_heads_plan::roi_align_tables(kMaskPool);
 }  // namespace mask_batch_plan
 
 // Arena bytes mask_probabilities_batch() needs free, for any n.

@@ -269,7 +269,8 @@ TEST_CASE("all_masks is bit-identical on 1, 2 and 3 threads and whatever the bat
   REQUIRE(lwit::all_masks(m.weights, c, a0, lwit::serial_executor(), want.data(), nullptr).ok());
   lwit::ThreadPool two(2), three(3);
   lwit_test::ReverseExecutor reverse;
-  lwit::Executor* executors[3] = {&two, &three, &reverse};
+  lwit_test::ThreadedExecutor split(2);  // contiguous chunks on fresh std::threads
+  lwit::Executor* executors[4] = {&two, &three, &reverse, &split};
   for (lwit::Executor* ex : executors) {
     INFO(ex->threads() << " threads");
     std::vector<float> got(want.size(), -1.0f);
