@@ -5,7 +5,8 @@
 // multiply-accumulates per second (dense layers only, counted as direct convolutions even
 // where Winograd does fewer: all_masks; RoIAlign, NMS and sorting excluded);
 // "peak%" = GFLOPs / (threads x the per-core FMA peak): LWIT_PEAK_GFLOPS (per core, default
-// 227, this machine's measured AVX-512 FMA peak per core, issue 6) -- set it for another CPU.
+// 227, this machine's measured AVX-512 FMA peak per core, issue 6) -- set it for another CPU
+// (bench_peak.h). The whole-view benchmarks count the trunk, RPN head, box head (and masks).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -115,10 +116,16 @@ double mask_macs() { return 4.0 * 256 * 256 * 9 * 196 + 256.0 * 256 * 4 * 196 + 
   }                                          \
   lwit::Executor& ex = executor_for(int(state.range(0)))
 
+// The dense layers of detect(): trunk, RPN head, box head over the view's proposals.
+double detect_macs(const Setup& s) {
+  return lwit_bench::trunk_macs() + rpn_head_macs() + box_head_macs(s.proposals->count);
+}
+
 // Whole view: preprocess, trunk, RPN, box branch, postprocessing (no mask).
 void BM_Detect(benchmark::State& state) {
   LWIT_BENCH_SETUP(s);
   lwit::Arena base = stage_arena(s);  // keep the setup's pyramid; detect after it
+  const lwit_bench::WallTimer timer;
   for (auto _ : state) {
     lwit::Arena a = base;
     lwit::ViewDetections d;
@@ -127,6 +134,7 @@ void BM_Detect(benchmark::State& state) {
     if (!st.ok()) state.SkipWithError(st.message);
     benchmark::DoNotOptimize(d.count);
   }
+  set_gflops(state, timer, detect_macs(s));
 }
 
 // Whole view plus the mask of its first detection (what the agent does for the center view).
@@ -290,6 +298,7 @@ void BM_DetectAllMasks(benchmark::State& state) {
   lwit::Arena base = stage_arena(s);
   std::vector<float> prob(std::size_t(lwit::kN) * lwit::kH * lwit::kW);
   int masks = 0;
+  const lwit_bench::WallTimer timer;
   for (auto _ : state) {
     lwit::Arena a = base;
     lwit::ViewDetections d;
@@ -300,6 +309,7 @@ void BM_DetectAllMasks(benchmark::State& state) {
     masks = c.count;
     benchmark::DoNotOptimize(prob.data());
   }
+  set_gflops(state, timer, detect_macs(s) + masks * mask_macs());
   state.counters["masks"] = masks;
 }
 

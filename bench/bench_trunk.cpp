@@ -20,29 +20,6 @@
 
 namespace {
 
-// Multiply-accumulates of resnet50 body + FPN at kPad x kPad (conv layers only).
-double trunk_macs() {
-  double macs = 64.0 * 3 * 49 * 160 * 160;
-  const int blocks[4] = {3, 4, 6, 3};
-  int side = 80, in_c = 64;
-  for (int l = 0; l < 4; ++l) {
-    const int width = 64 << l, out_c = 256 << l;
-    for (int b = 0; b < blocks[l]; ++b) {
-      const int in_side = side;
-      const int out_side = (b == 0 && l > 0) ? side / 2 : side;
-      macs += double(width) * in_c * in_side * in_side;                 // conv1
-      macs += double(width) * width * 9 * out_side * out_side;          // conv2
-      macs += double(out_c) * width * out_side * out_side;              // conv3
-      if (b == 0) macs += double(out_c) * in_c * out_side * out_side;   // downsample
-      in_c = out_c;
-      side = out_side;
-    }
-  }
-  for (int l = 0, s = 80; l < 4; ++l, s /= 2)
-    macs += 256.0 * (256 << l) * s * s + 256.0 * 256 * 9 * s * s;  // inner + layer blocks
-  return macs;
-}
-
 struct Setup {
   lwit_io::MappedFile file;
   lwit::ModelFile model;
@@ -82,8 +59,8 @@ void BM_Trunk(benchmark::State& state) {
     if (!st.ok()) state.SkipWithError(st.message);
     benchmark::DoNotOptimize(pyramid.level[0]);
   }
-  lwit_bench::set_gflops(state, timer, trunk_macs(), int(state.range(0)));
-  state.counters["GMACs"] = trunk_macs() / 1e9;
+  lwit_bench::set_gflops(state, timer, lwit_bench::trunk_macs(), int(state.range(0)));
+  state.counters["GMACs"] = lwit_bench::trunk_macs() / 1e9;
 }
 
 }  // namespace
