@@ -35,6 +35,25 @@ bool host_is_little_endian() {
   return first == 1;
 }
 
+// The stored bytes of t given its row-major bytes (numel x dtype size, no overflow): a
+// layout with padding stores more. Layout 1 (FC panels) rounds the rows up to whole
+// panels and needs 2 dims. Other values are recorded, not interpreted: their data is
+// numel x dtype size (FORMAT.md).
+Status layout_bytes(const TensorView& t, uint64_t* bytes) {
+  if (t.layout != kLayoutFcPanels) return Status::Ok();
+  if (t.ndim != 2) {
+    return Status::Error(StatusCode::kBadModel, "tensor %s: layout 1 (%s) needs 2 dims [out, in], file has %u",
+                         t.name, layout_name(t.layout), t.ndim);
+  }
+  const uint64_t rows = (uint64_t{t.shape[0]} + kFcPanelRows - 1) / kFcPanelRows * kFcPanelRows;
+  const uint64_t per_row = *bytes / t.shape[0];  // in x dtype size: exact, no overflow
+  if (per_row > UINT64_MAX / rows) {
+    return Status::Error(StatusCode::kBadModel, "tensor %s: shape overflows 64 bits", t.name);
+  }
+  *bytes = rows * per_row;
+  return Status::Ok();
+}
+
 // One table entry: name rules and sort order, dtype, shape, size, placement.
 // prev_name/prev_end describe the previous entry (nullptr / data_offset for the first).
 Status check_entry(const uint8_t* base, const Header& h, uint32_t index, const char* prev_name,
@@ -98,12 +117,15 @@ Status check_entry(const uint8_t* base, const Header& h, uint32_t index, const c
       expected_bytes *= t.shape[i];
     }
   }
+  LWIT_RETURN_IF_ERROR(layout_bytes(t, &expected_bytes));
   if (t.bytes != expected_bytes) {
     char shape[64];
     format_shape(t.shape, t.ndim, shape, sizeof(shape));
     return Status::Error(StatusCode::kBadModel,
-                         "tensor %s: bytes is %llu, %s %s needs %llu", name,
+                         "tensor %s: bytes is %llu, %s %s%s%s needs %llu", name,
                          static_cast<unsigned long long>(t.bytes), dtype_name(t.dtype), shape,
+                         t.layout == kLayoutFcPanels ? " in layout " : "",
+                         t.layout == kLayoutFcPanels ? layout_name(t.layout) : "",
                          static_cast<unsigned long long>(expected_bytes));
   }
   if (offset % kAlignment != 0) {
@@ -138,6 +160,14 @@ Status check_entry(const uint8_t* base, const Header& h, uint32_t index, const c
 }
 
 }  // namespace
+
+const char* layout_name(uint32_t layout) {
+  switch (layout) {
+    case kLayoutRowMajor: return "row-major";
+    case kLayoutFcPanels: return "fc-panels-32";
+  }
+  return "reserved";
+}
 
 const char* dtype_name(DType t) {
   switch (t) {
@@ -299,8 +329,8 @@ Status ModelFile::require(const char* name, DType dtype, std::initializer_list<u
                          expected, actual);
   }
   if (t.layout != layout) {
-    return Status::Error(StatusCode::kBadModel, "tensor %s: layout %u expected, file has %u",
-                         name, layout, t.layout);
+    return Status::Error(StatusCode::kBadModel, "tensor %s: layout %u (%s) expected, file has %u (%s)",
+                         name, layout, layout_name(layout), t.layout, layout_name(t.layout));
   }
   if (out) *out = t;
   return Status::Ok();

@@ -6,7 +6,7 @@ import sys
 import time
 
 from . import checkpoints, lwt_format
-from .detector import detector_tensors
+from .detector import detector_layouts, detector_tensors
 from .policy import policy_tensors, vocab_size
 
 DESCRIPTION = """Convert a Mask R-CNN R50-FPN detector checkpoint (torchvision, either key-name
@@ -108,9 +108,11 @@ def convert(args, log):
     def progress(i, n, name):
         if i % step == 0 or i == n:
             log(f"  wrote {i}/{n} tensors")
-    log(f"writing {args.output}: {len(tensors)} tensors")
+    layouts = detector_layouts()
+    log(f"writing {args.output}: {len(tensors)} tensors, {len(layouts)} FC weights as "
+        f"layout {lwt_format.LAYOUT_FC_PANELS} (32-row panels for the packed GEMM)")
     try:
-        nbytes = lwt_format.write_lwt(args.output, meta, tensors, progress=progress)
+        nbytes = lwt_format.write_lwt(args.output, meta, tensors, layouts=layouts, progress=progress)
     except OSError as e:
         if os.path.isfile(args.output):
             os.remove(args.output)  # no half-written file

@@ -5,7 +5,7 @@ import re
 import numpy as np
 import torch
 
-from . import sizes
+from . import lwt_format, sizes
 from .bn_fold import fold_bn
 
 # SPEC section 2: every argument not named here stays at torchvision's default.
@@ -13,6 +13,20 @@ SPEC_ARGS = dict(num_classes=sizes.C, min_size=sizes.H, max_size=sizes.W,
                  box_detections_per_img=sizes.N)
 
 BN_SUFFIXES = ("weight", "bias", "running_mean", "running_var", "num_batches_tracked")
+
+# The fully-connected weights the runtime multiplies with gemm_prepacked_b: stored in the
+# file's layout 1 (FC panels, weights/FORMAT.md) so that the box head reads them in place.
+FC_PANEL_TENSORS = (
+    "detector.roi_heads.box_head.fc6.weight",
+    "detector.roi_heads.box_head.fc7.weight",
+    "detector.roi_heads.box_predictor.cls_score.weight",
+    "detector.roi_heads.box_predictor.bbox_pred.weight",
+)
+
+
+def detector_layouts():
+    """{file name: layout code} of the detector tensors not stored row-major."""
+    return {name: lwt_format.LAYOUT_FC_PANELS for name in FC_PANEL_TENSORS}
 
 
 def build_detector(frozen_bn=False):

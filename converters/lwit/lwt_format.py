@@ -25,6 +25,37 @@ DTYPES = {  # code: numpy dtype
 }
 DTYPE_CODES = {v: k for k, v in DTYPES.items()}
 
+# Tensor layouts (FORMAT.md "Layouts"): the shape in the table is always the logical one.
+LAYOUT_ROW_MAJOR = 0
+LAYOUT_FC_PANELS = 1  # [out, in] as ceil(out/32) panels of [in][32], zero-padded rows
+FC_PANEL_ROWS = 32
+
+
+def pack_fc_panels(w):
+    """A 2-D [out, in] array in layout 1: shape (panels, in, 32), element (o, i) at
+    [o // 32, i, o % 32], the rows of the last panel past out zero."""
+    if w.ndim != 2:
+        raise ValueError(f"layout {LAYOUT_FC_PANELS} (FC panels) needs a 2-D array, not {w.ndim}-D")
+    rows, cols = w.shape
+    panels = -(-rows // FC_PANEL_ROWS)
+    padded = np.zeros((panels * FC_PANEL_ROWS, cols), dtype=w.dtype)
+    padded[:rows] = w
+    return np.ascontiguousarray(padded.reshape(panels, FC_PANEL_ROWS, cols).transpose(0, 2, 1))
+
+
+def unpack_fc_panels(stored, shape, name="tensor"):
+    """The [out, in] array back from its layout 1 storage (1-D or (panels, in, 32)); the
+    padding rows must be zero."""
+    rows, cols = shape
+    panels = -(-rows // FC_PANEL_ROWS)
+    if stored.size != panels * FC_PANEL_ROWS * cols:
+        raise ValueError(f"{name}: {stored.size} elements stored, layout 1 of {list(shape)} needs "
+                         f"{panels * FC_PANEL_ROWS * cols}")
+    full = stored.reshape(panels, cols, FC_PANEL_ROWS).transpose(0, 2, 1).reshape(-1, cols)
+    if np.any(full[rows:] != 0):
+        raise ValueError(f"{name}: layout 1 padding rows are not zero")
+    return np.ascontiguousarray(full[:rows])
+
 # Meta fields in file order: (name, struct code, count).
 META_FIELDS = [
     ("d", "I", 1), ("N", "I", 1), ("K", "I", 1), ("F", "I", 1), ("E", "I", 1),
@@ -96,10 +127,15 @@ def _align(n):
 
 def write_lwt(path, meta, tensors, layouts=None, progress=None):
     """Write tensors ({name: numpy array}) and meta (dict as default_meta) to path.
-    layouts: optional {name: layout code}. progress(i, n, name) is called per tensor."""
+    layouts: optional {name: layout code}; a tensor in LAYOUT_FC_PANELS is given logical
+    (row-major [out, in]) and stored packed, other codes store the array as given.
+    progress(i, n, name) is called per tensor."""
     layouts = layouts or {}
+    unknown = sorted(set(layouts) - set(tensors))
+    if unknown:
+        raise ValueError("layouts given for absent tensors: " + ", ".join(unknown))
     names = sorted(tensors, key=lambda n: n.encode("ascii"))
-    arrays = []
+    arrays, stored = [], []
     for name in names:
         raw = name.encode("ascii")
         if not 1 <= len(raw) < NAME_BYTES:
@@ -113,21 +149,29 @@ def write_lwt(path, meta, tensors, layouts=None, progress=None):
         if a.ndim > 4:
             raise ValueError(f"tensor {name}: {a.ndim} dimensions, at most 4")
         arrays.append(np.asarray(a, dtype=dt, order="C"))  # keeps ndim 0 (ascontiguousarray would not)
+        if layouts.get(name, LAYOUT_ROW_MAJOR) == LAYOUT_FC_PANELS:
+            try:
+                stored.append(pack_fc_panels(arrays[-1]))
+            except ValueError as e:
+                raise ValueError(f"tensor {name}: {e}")
+        else:
+            stored.append(arrays[-1])
 
     meta_raw = pack_meta(meta)
     table_offset = _align(HEADER_BYTES + META_BYTES)
     data_offset = _align(table_offset + ENTRY_BYTES * len(names))
     offsets, pos = [], data_offset
-    for a in arrays:
+    for data in stored:
         offsets.append(pos)
-        pos = _align(pos + a.nbytes)
+        pos = _align(pos + data.nbytes)
     file_bytes = pos
 
     table = bytearray()
-    for name, a, off in zip(names, arrays, offsets):
-        shape = list(a.shape) + [0] * (4 - a.ndim)
+    for name, a, data, off in zip(names, arrays, stored, offsets):
+        shape = list(a.shape) + [0] * (4 - a.ndim)  # the logical shape, whatever the layout
         entry = struct.pack("<64sII4IQQII", name.encode("ascii"), DTYPE_CODES[a.dtype], a.ndim,
-                            *shape, off, a.nbytes, zlib.crc32(a.tobytes()), layouts.get(name, 0))
+                            *shape, off, data.nbytes, zlib.crc32(data.tobytes()),
+                            layouts.get(name, LAYOUT_ROW_MAJOR))
         table += entry + b"\0" * (ENTRY_BYTES - len(entry))
 
     header = struct.pack("<8sIIQQIIQIIQQI", MAGIC, VERSION, HEADER_BYTES, file_bytes,
@@ -144,18 +188,19 @@ def write_lwt(path, meta, tensors, layouts=None, progress=None):
         f.write(b"\0" * (table_offset - HEADER_BYTES - META_BYTES))
         f.write(table)
         f.write(b"\0" * (data_offset - table_offset - len(table)))
-        for i, (name, a, off) in enumerate(zip(names, arrays, offsets)):
+        for i, (name, data, off) in enumerate(zip(names, stored, offsets)):
             assert f.tell() == off
-            f.write(a.tobytes())
-            f.write(b"\0" * (_align(off + a.nbytes) - off - a.nbytes))
+            f.write(data.tobytes())
+            f.write(b"\0" * (_align(off + data.nbytes) - off - data.nbytes))
             if progress:
                 progress(i + 1, len(names), name)
     return file_bytes
 
 
-def read_lwt(path):
+def read_lwt(path, unpack=True):
     """Read a file written by write_lwt: (meta dict, {name: array}, {name: layout}).
-    Checks the structure and the checksums (the C++ reader is the thorough one)."""
+    Layout 1 tensors come back row-major in their logical shape (unpack=False: as stored,
+    1-D). Checks the structure and the checksums (the C++ reader is the thorough one)."""
     raw = open(path, "rb").read()
     (magic, version, header_bytes, file_bytes, meta_offset, meta_bytes, count, table_offset,
      entry_bytes, meta_crc, data_offset, data_bytes, table_crc) = struct.unpack_from(
@@ -181,7 +226,13 @@ def read_lwt(path):
         data = raw[off:off + nbytes]
         if zlib.crc32(data) != crc:
             raise ValueError(f"{path}: tensor {name} checksum mismatch")
-        tensors[name] = np.frombuffer(data, dtype=DTYPES[dtype]).reshape(shape)
+        array = np.frombuffer(data, dtype=DTYPES[dtype])
+        if layout == LAYOUT_FC_PANELS:
+            if ndim != 2:
+                raise ValueError(f"{path}: tensor {name}: layout 1 needs 2 dims, has {ndim}")
+            tensors[name] = unpack_fc_panels(array, shape, f"{path}: tensor {name}") if unpack else array
+        else:
+            tensors[name] = array.reshape(shape)
         layouts[name] = layout
     return unpack_meta(meta_raw), tensors, layouts
 

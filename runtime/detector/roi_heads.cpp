@@ -12,7 +12,8 @@ Status bind_linear(const ModelFile& model, const char* prefix, int out, int in, 
   char name[96];
   TensorView view;
   std::snprintf(name, sizeof(name), "%s.weight", prefix);
-  LWIT_RETURN_IF_ERROR(model.require(name, DType::kF32, {uint32_t(out), uint32_t(in)}, &view));
+  LWIT_RETURN_IF_ERROR(
+      model.require(name, DType::kF32, {uint32_t(out), uint32_t(in)}, &view, kLayoutFcPanels));
   w->weight = view.f32();
   std::snprintf(name, sizeof(name), "%s.bias", prefix);
   LWIT_RETURN_IF_ERROR(model.require(name, DType::kF32, {uint32_t(out)}, &view));
@@ -148,15 +149,16 @@ Status make_channels_last_pyramid(const FpnFeatures& features, Arena& arena, Exe
 
 namespace {
 
-// y[rows x out] = relu?(x[rows x in] . W^T + b)
-Status linear(const LinearWeights& w, int rows, const float* x, bool relu, float* y, Arena& arena,
+static_assert(kFcPanelRows == uint32_t(kGemmPanel), "layout 1 panels are the GEMM's B panels");
+
+// y[rows x out] = relu?(x[rows x in] . W^T + b), W read in place from its layout 1 panels.
+Status linear(const LinearWeights& w, int rows, const float* x, bool relu, float* y,
               Executor& executor) {
   GemmEpilogue epilogue;
   epilogue.bias = w.bias;
   epilogue.bias_axis = BiasAxis::kPerCol;
   epilogue.relu = relu;
-  return gemm(rows, w.out, w.in, x, w.in, w.weight, w.in, /*trans_b=*/true, y, w.out, epilogue,
-              arena, executor);
+  return gemm_prepacked_b(rows, w.out, w.in, x, w.in, w.weight, y, w.out, epilogue, executor);
 }
 
 }  // namespace
@@ -181,12 +183,12 @@ Status run_box_head(const BoxHeadWeights& w, const FpnFeatures& features, const 
     LWIT_RETURN_IF_ERROR(multiscale_roi_align_hwc(features, hwc, proposals.boxes + first, rows, kBoxPool,
                                                   pooled, arena, executor));
     float* f = out->features + std::size_t(first) * kF;
-    LWIT_RETURN_IF_ERROR(linear(w.fc6, rows, pooled, true, hidden, arena, executor));
-    LWIT_RETURN_IF_ERROR(linear(w.fc7, rows, hidden, true, f, arena, executor));
+    LWIT_RETURN_IF_ERROR(linear(w.fc6, rows, pooled, true, hidden, executor));
+    LWIT_RETURN_IF_ERROR(linear(w.fc7, rows, hidden, true, f, executor));
     LWIT_RETURN_IF_ERROR(linear(w.cls_score, rows, f, false,
-                                out->class_logits + std::size_t(first) * kC, arena, executor));
+                                out->class_logits + std::size_t(first) * kC, executor));
     LWIT_RETURN_IF_ERROR(linear(w.bbox_pred, rows, f, false,
-                                out->box_regression + std::size_t(first) * kC * 4, arena, executor));
+                                out->box_regression + std::size_t(first) * kC * 4, executor));
   }
   arena.release(mark);
   return Status::Ok();

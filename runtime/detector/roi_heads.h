@@ -6,7 +6,8 @@
 //     sampling ratio 2, aligned = false;
 //   box_head (TwoMLPHead): flatten [256, 7, 7] -> fc6 + ReLU -> fc7 + ReLU  (the feature f);
 //   box_predictor (FastRCNNPredictor): cls_score (119) and bbox_pred (119 x 4).
-// Proposals are processed in chunks of kRoiChunk so the workspace stays bounded.
+// Proposals are processed in chunks of kRoiChunk so the workspace stays bounded; the FC
+// weights are multiplied in place from their layout 1 panels (gemm_prepacked_b).
 #pragma once
 
 #include <cstddef>
@@ -29,15 +30,25 @@ constexpr int kBoxPool = 7;              // box branch RoIAlign output side
 constexpr int kMaskPool = 14;            // mask branch RoIAlign output side
 constexpr int kRoiSamplingRatio = 2;
 constexpr int kBoxHeadInputs = kFpnChannels * kBoxPool * kBoxPool;  // 12544
-constexpr int kRoiChunk = 256;           // proposals per box-head pass
+// Proposals per box-head pass. Each pass streams the whole 51 MB fc6 weight once (read in
+// place from the file, layout 1): fewer passes, less traffic. 504 is a multiple of every
+// GEMM body's micro-tile height (avx512 14, avx2 6, plain/neon 8), so only the last pass
+// has a short row block, and its pooled features (504 x 12544 floats, 25 MB) keep the heads
+// within the trunk's workspace: kDetectorArenaBytes = max(trunk, pyramid + heads) does not
+// grow (1000 proposals = 2 passes).
+constexpr int kRoiChunk = 504;
 
 struct LinearWeights {
-  const float* weight = nullptr;  // [out, in], PyTorch layout, in the mapped file
+  // [out, in] in the file's layout 1 (FC panels of 32 rows, weights/FORMAT.md), in the
+  // mapped file: the B operand of gemm_prepacked_b as it is, nothing packed at run time.
+  const float* weight = nullptr;
   const float* bias = nullptr;    // [out]
   int out = 0, in = 0;
 };
 
-// Binds `<prefix>.weight` [out, in] and `<prefix>.bias` [out] (f32); the error names the tensor.
+// Binds `<prefix>.weight` [out, in] (f32, layout 1) and `<prefix>.bias` [out] (f32,
+// row-major); the error names the tensor (a row-major weight: "layout 1 (fc-panels-32)
+// expected, file has 0 (row-major)").
 Status bind_linear(const ModelFile& model, const char* prefix, int out, int in, LinearWeights* w);
 
 struct BoxHeadWeights {
@@ -99,8 +110,7 @@ constexpr std::size_t roi_align_tables(int pooled) {
 }
 constexpr std::size_t kTemps = buffer(channels_last_pyramid_floats()) +
                                buffer(std::size_t(kRoiChunk) * kBoxHeadInputs) +
-                               buffer(std::size_t(kRoiChunk) * kF) + roi_align_tables(kBoxPool) +
-                               gemm_scratch_bytes();
+                               buffer(std::size_t(kRoiChunk) * kF) + roi_align_tables(kBoxPool);
 }  // namespace roi_heads_plan
 
 // Arena bytes run_box_head() needs: kBoxHeadOutputBytes stay allocated, the rest is released.

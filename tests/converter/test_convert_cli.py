@@ -64,7 +64,25 @@ class FixtureModelTest(unittest.TestCase):
         self.assertAlmostEqual(m["bn_eps"], 1e-5, places=10)
         self.assertEqual((m["rpn_pre_nms_top_n"], m["rpn_post_nms_top_n"]), (1000, 1000))
         self.assertAlmostEqual(m["box_score_thresh"], 0.05, places=7)
-        self.assertTrue(all(v == 0 for v in self.layouts.values()))
+        # The box head's FC weights in layout 1 (FC panels), everything else row-major.
+        self.assertEqual(sorted(k for k, v in self.layouts.items() if v != 0), sorted(det.FC_PANEL_TENSORS))
+        self.assertTrue(all(self.layouts[k] == lwt_format.LAYOUT_FC_PANELS for k in det.FC_PANEL_TENSORS))
+
+    def test_fc_panels_as_stored(self):
+        """The stored bytes of each layout 1 weight against the checkpoint, through FORMAT.md's
+        element formula (not through lwt_format's unpacking, which test_every_tensor uses)."""
+        _, raw, _ = lwt_format.read_lwt(FIX / "model.lwt", unpack=False)
+        for name in det.FC_PANEL_TENSORS:
+            w = self.det[name[len("detector."):]].numpy()
+            rows, cols = w.shape
+            flat = raw[name]
+            self.assertEqual(flat.size, -(-rows // 32) * 32 * cols, name)
+            o, i = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
+            index = ((o // 32) * cols + i) * 32 + o % 32
+            self.assertTrue((flat[index] == w).all(), name)
+            padding = np.ones(flat.size, dtype=bool)
+            padding[index.reshape(-1)] = False
+            self.assertTrue((flat[padding] == 0).all(), name)
 
     def test_string_lists(self):
         t = self.tensors

@@ -31,6 +31,8 @@ def small_tensors(vocab=VOCAB):
     t["test.i32"] = np.array([[1, -1], [2 ** 31 - 1, -2 ** 31]], dtype=np.int32)
     t["test.u32"] = np.array([0, 1, 2 ** 32 - 1], dtype=np.uint32)
     t["test.packed"] = np.zeros((2, 2), dtype=np.float32)  # written with layout 3
+    # Layout 1 (FC panels): element (o, i) = 10 o + i, stored as one zero-padded panel.
+    t["test.fc_panels"] = (10 * np.arange(5)[:, None] + np.arange(3)[None, :]).astype(np.float32)
     t["test.u8_4d"] = (np.arange(2 * 3 * 4 * 5) % 251).astype(np.uint8).reshape(2, 3, 4, 5)
     return t
 
@@ -38,7 +40,7 @@ def small_tensors(vocab=VOCAB):
 def write(out_dir, name, tensors, meta=None):
     meta = meta or lwt_format.default_meta(len(VOCAB))
     path = out_dir / name
-    lwt_format.write_lwt(path, meta, tensors, layouts={"test.packed": 3})
+    lwt_format.write_lwt(path, meta, tensors, layouts={"test.packed": 3, "test.fc_panels": 1})
     # The Python reader checks the writer's checksums: both sides agree on them.
     lwt_format.read_lwt(path)
     return path

@@ -141,6 +141,13 @@ TEST_CASE("tensors of every dtype and rank read in place") {
   for (int i = 0; i < 120; ++i) CHECK(t.u8()[i] == i % 251);
   REQUIRE(o.model.require("test.packed", DType::kF32, {2, 2}, &t, 3).ok());
   CHECK(t.layout == 3);
+  // Layout 1: logical shape [5, 3], stored as one panel [3][32], rows 5..31 zero.
+  REQUIRE(o.model.require("test.fc_panels", DType::kF32, {5, 3}, &t, lwit::kLayoutFcPanels).ok());
+  CHECK(t.layout == lwit::kLayoutFcPanels);
+  CHECK(t.numel() == 15);
+  REQUIRE(t.bytes == 32 * 3 * sizeof(float));
+  for (int i = 0; i < 3; ++i)
+    for (int row = 0; row < 32; ++row) CHECK(t.f32()[i * 32 + row] == (row < 5 ? float(10 * row + i) : 0.0f));
 }
 
 TEST_CASE("the table is sorted and tensor(i) agrees with find") {
@@ -177,7 +184,13 @@ TEST_CASE("require names the tensor and what differs") {
   s = o.model.require("policy.scalar", DType::kF32, {1}, nullptr);
   CHECK(std::string(s.message) == "tensor policy.scalar: shape [1] expected, file has []");
   s = o.model.require("test.packed", DType::kF32, {2, 2}, nullptr);
-  CHECK(std::string(s.message) == "tensor test.packed: layout 0 expected, file has 3");
+  CHECK(std::string(s.message) == "tensor test.packed: layout 0 (row-major) expected, file has 3 (reserved)");
+  s = o.model.require("test.fc_panels", DType::kF32, {5, 3}, nullptr);
+  CHECK(std::string(s.message) ==
+        "tensor test.fc_panels: layout 0 (row-major) expected, file has 1 (fc-panels-32)");
+  s = o.model.require("detector.backbone.body.conv1.bias", DType::kF32, {4}, nullptr, lwit::kLayoutFcPanels);
+  CHECK(std::string(s.message) ==
+        "tensor detector.backbone.body.conv1.bias: layout 1 (fc-panels-32) expected, file has 0 (row-major)");
   TensorView untouched;
   CHECK_FALSE(o.model.require("detector.x", DType::kF32, {1}, &untouched).ok());
   CHECK(untouched.data == nullptr);

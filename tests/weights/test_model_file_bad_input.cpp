@@ -274,6 +274,40 @@ TEST_CASE("tensor table entries") {
   }
 }
 
+TEST_CASE("layout 1 entries: 2 dims, bytes of whole 32-row panels") {
+  const FileBuffer f = small_file();
+  auto mutated = [&](const char* name, std::size_t field, uint64_t v, bool wide = false) {
+    FileBuffer g = f;
+    const std::size_t e = g.entry_of(name);
+    if (wide) {
+      g.put_u64(e + field, v);
+    } else {
+      g.put_u32(e + field, uint32_t(v));
+    }
+    g.fix_table_crc();
+    return g;
+  };
+  const char* const kFc = "test.fc_panels";  // f32 [5, 3] in layout 1: one panel, 384 bytes
+  REQUIRE(f.u64(f.entry_of(kFc) + 96) == 384);
+  expect_refused(mutated(kFc, 96, 380, true), "tensor test.fc_panels: bytes is 380, f32 [5,3] in layout fc-panels-32 needs 384");
+  expect_refused(mutated(kFc, 108, 0), "tensor test.fc_panels: bytes is 384, f32 [5,3] needs 60");
+  expect_refused(mutated(kFc, 72, 33), "bytes is 384, f32 [33,3] in layout fc-panels-32 needs 768");
+  // 32 rows still fit the one panel: the same bytes are a valid [32, 3].
+  CHECK(open(mutated(kFc, 72, 32)).ok());
+  expect_refused(mutated("policy.adec.out.weight", 108, 1),
+                 "tensor policy.adec.out.weight: bytes is 384, f32 [12,8] in layout fc-panels-32 needs 1024");
+  expect_refused(mutated("detector.backbone.body.conv1.weight", 108, 1),
+                 "tensor detector.backbone.body.conv1.weight: layout 1 (fc-panels-32) needs 2 dims [out, in], file has 4");
+  expect_refused(mutated("detector.backbone.body.conv1.bias", 108, 1), "needs 2 dims [out, in], file has 1");
+  {
+    // numel x 4 fits 64 bits, the padded panels do not: (2^32 - 31) rows -> 2^32, x 2^30 x 4.
+    FileBuffer g = mutated(kFc, 72, 0xFFFFFFE1u);
+    g.put_u32(g.entry_of(kFc) + 76, 1u << 30);
+    g.fix_table_crc();
+    expect_refused(g, "tensor test.fc_panels: shape overflows 64 bits");
+  }
+}
+
 TEST_CASE("tensor names: NUL-terminated, printable, padded, strictly sorted") {
   const FileBuffer f = small_file();
   auto with_name = [&](uint32_t i, const char* bytes, std::size_t n) {
@@ -458,7 +492,12 @@ const char* open_invariant_violated(const ModelFile& m, const FileBuffer& f) {
     const uint8_t* p = static_cast<const uint8_t*>(t.data);
     if (p < lo || t.bytes > static_cast<uint64_t>(hi - p)) return "tensor outside the file";
     if (reinterpret_cast<std::uintptr_t>(p) % 64 != 0) return "tensor not aligned";
-    if (static_cast<uint64_t>(t.numel()) * lwit::dtype_size(t.dtype) != t.bytes) return "bytes";
+    if (t.layout == lwit::kLayoutFcPanels) {  // whole panels of 32 rows (FORMAT.md layout 1)
+      if (t.ndim != 2) return "layout 1 without 2 dims";
+      if ((uint64_t{t.shape[0]} + 31) / 32 * 32 * t.shape[1] * lwit::dtype_size(t.dtype) != t.bytes) return "bytes";
+    } else if (static_cast<uint64_t>(t.numel()) * lwit::dtype_size(t.dtype) != t.bytes) {
+      return "bytes";
+    }
     if (prev_end && p < prev_end) return "tensors overlap";
     prev_end = p + t.bytes;
   }

@@ -1,13 +1,16 @@
 // A full converted model (seeded detector + policy through lwit-convert: the model_ref
 // fixture of tests/converter) opens with every checksum verified, and opening it and
-// binding tensors and words from it performs no heap allocation.
+// binding tensors and words from it performs no heap allocation. Its box-head FC weights
+// are in layout 1, and the detector refuses them row-major.
 #include <doctest/doctest.h>
 
 #include <fstream>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "alloc_counter.h"
+#include "detector/detector.h"
 #include "lwit/model_file.h"
 #include "lwit/sizes.h"
 #include "weight_file_buffer.h"
@@ -40,7 +43,7 @@ TEST_CASE("the converted full model opens with zero allocations") {
     tensors[0] = model.require("detector.backbone.body.conv1.weight", DType::kF32, {64, 3, 7, 7}, &t);
     tensors[1] = model.require("detector.backbone.body.conv1.bias", DType::kF32, {64}, &t);
     tensors[2] = model.require("detector.roi_heads.box_predictor.cls_score.weight", DType::kF32,
-                               {lwit::kC, lwit::kF}, &t);
+                               {lwit::kC, lwit::kF}, &t, lwit::kLayoutFcPanels);
     tensors[3] = model.require("policy.emb_word.weight", DType::kF32, {V, lwit::kE}, &t);
     tensors[4] = model.require("policy.adec.out.weight", DType::kF32, {lwit::kActions, lwit::kD}, &t);
     tensors[5] = model.require("policy.hatt.view_weight", DType::kF32, {lwit::kK, lwit::kD, lwit::kD}, &t);
@@ -72,4 +75,33 @@ TEST_CASE("the converted full model opens with zero allocations") {
   CHECK(detector + policy + meta == static_cast<int>(model.tensor_count()));
   CHECK(allocations == 0);
   MESSAGE("full model: ", file.size(), " bytes, ", model.tensor_count(), " tensors, V = ", V);
+}
+
+TEST_CASE("the box head's FC weights are bound from layout 1 only; a row-major one is refused by name") {
+  const std::string dir = std::string(LWIT_FIXTURES_DIR) + "/model/";
+  lwit_test::FileBuffer file = lwit_test::read_file(dir + "model.lwt");
+  REQUIRE_MESSAGE(!file.empty(), "missing fixture ", dir, "model.lwt (setup test fixtures_model)");
+  lwit::OpenOptions fast;
+  fast.verify_data_checksums = false;
+  auto bind = [&](lwit_test::FileBuffer& f) {
+    lwit::ModelFile model;
+    const lwit::Status opened = model.open(f.data(), f.size(), fast);
+    REQUIRE_MESSAGE(opened.ok(), opened.message);
+    std::unique_ptr<lwit::DetectorWeights> weights(new lwit::DetectorWeights);
+    return lwit::bind_detector(model, weights.get());
+  };
+  const lwit::Status good = bind(file);
+  CHECK_MESSAGE(good.ok(), good.message);
+  // fc6 [1024, 12544]: 1024 rows are whole panels, so as layout 0 the same bytes still open
+  // (a file converted before layout 1 looks like this); binding must refuse it.
+  const char* const kFc6 = "detector.roi_heads.box_head.fc6.weight";
+  const std::size_t e = file.entry_of(kFc6);
+  REQUIRE(file.u32(e + 108) == lwit::kLayoutFcPanels);
+  file.put_u32(e + 108, lwit::kLayoutRowMajor);
+  file.fix_table_crc();
+  const lwit::Status refused = bind(file);
+  CHECK_FALSE(refused.ok());
+  CHECK(refused.code == lwit::StatusCode::kBadModel);
+  CHECK(std::string(refused.message) == std::string("tensor ") + kFc6 +
+                                            ": layout 1 (fc-panels-32) expected, file has 0 (row-major)");
 }

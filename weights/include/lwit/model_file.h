@@ -19,14 +19,25 @@ enum class DType : uint32_t { kF32 = 0, kI8 = 1, kU8 = 2, kI32 = 3, kU32 = 4, kI
 const char* dtype_name(DType t);  // "f32", ...; "?" for an unknown value
 std::size_t dtype_size(DType t);  // 0 for an unknown value
 
+// Tensor layouts (the entry's `layout` field, FORMAT.md "Layouts"). The shape is always the
+// logical one; the layout says how its elements are stored.
+constexpr uint32_t kLayoutRowMajor = 0;  // exactly as in PyTorch
+// A 2-D [out, in] tensor (an FC weight) as panels of kFcPanelRows rows, each stored [in]
+// [kFcPanelRows] (k-major: the panel transposed), panels one after another, the last one
+// zero-padded: element (o, i) at ((o / 32) * in + i) * 32 + o % 32; bytes =
+// ceil(out / 32) * 32 * in * dtype size. The B operand of gemm_prepacked_b (kernels/gemm.h).
+constexpr uint32_t kLayoutFcPanels = 1;
+constexpr uint32_t kFcPanelRows = 32;
+const char* layout_name(uint32_t layout);  // "row-major", "fc-panels-32"; "reserved" otherwise
+
 struct TensorView {
   const char* name = nullptr;  // NUL-terminated, inside the file
   DType dtype = DType::kF32;
   uint32_t ndim = 0;
   uint32_t shape[4] = {0, 0, 0, 0};
-  uint32_t layout = 0;          // 0 row-major (FORMAT.md)
+  uint32_t layout = 0;          // kLayoutRowMajor, kLayoutFcPanels, ... (FORMAT.md)
   const void* data = nullptr;   // 64-byte aligned, inside the file
-  uint64_t bytes = 0;
+  uint64_t bytes = 0;           // as stored: numel x dtype size, or the layout's padded size
 
   int64_t numel() const;  // 1 for ndim 0
   const float* f32() const { return static_cast<const float*>(data); }
@@ -81,7 +92,8 @@ class ModelFile {
 
   // find + check dtype, exact shape and layout; the error names the tensor and what
   // differs, e.g. "tensor policy.adec.out.weight: shape [13,512] expected, file has
-  // [12,512]" or "tensor detector.x missing". out may be null (presence check).
+  // [12,512]", "tensor detector.x missing" or "tensor detector.y: layout 1 (fc-panels-32)
+  // expected, file has 0 (row-major)". out may be null (presence check).
   Status require(const char* name, DType dtype, std::initializer_list<uint32_t> shape,
                  TensorView* out, uint32_t layout = 0) const;
 
