@@ -202,6 +202,7 @@ TEST_CASE("detect + all_masks on every fixture view agrees with torchvision's ma
   lwit::ThreadPool pool(2);
   double worst_mask = 1.0;
   int detections = 0;
+  std::size_t most_used = 0;
   std::vector<float> got(std::size_t(lwit::kN) * lwit::kH * lwit::kW);
   for (const heads_test::FixtureView& v : heads_test::fixture_views()) {
     INFO(v.name);
@@ -222,6 +223,7 @@ TEST_CASE("detect + all_masks on every fixture view agrees with torchvision's ma
     CHECK(allocations == 0);
     CHECK(masks_arena.used() == 0);
     CHECK(masks_arena.high_water() <= lwit::kAllMasksArenaBytes);
+    most_used = std::max(most_used, masks_arena.high_water());
     const std::vector<float> boxes = heads_test::load_f32(v.dir + "boxes.npy");
     const std::vector<float> scores = heads_test::load_f32(v.dir + "scores.npy");
     const std::vector<float> masks = heads_test::load_f32(v.dir + "masks.npy");
@@ -246,7 +248,8 @@ TEST_CASE("detect + all_masks on every fixture view agrees with torchvision's ma
       ++detections;
     }
   }
-  MESSAGE(detections << " detections: worst mask IoU " << worst_mask);
+  MESSAGE(detections << " detections: worst mask IoU " << worst_mask << "; all_masks arena: at most " << most_used
+                     << " of " << lwit::kAllMasksArenaBytes << " bytes");
 }
 
 TEST_CASE("all_masks is bit-identical on 1, 2 and 3 threads and whatever the batch holds") {
