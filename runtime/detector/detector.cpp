@@ -139,21 +139,30 @@ Status all_masks(const DetectorWeights& weights, const DetectorContext& context,
   }
   Status status = mask_probabilities_batch(weights.mask_head, context.pyramid, context.boxes, context.labels,
                                            context.count, arena, executor, small);
+  // Binary masks alone: each detection's probabilities pasted into its own scratch image
+  // in turn (one per thread would take threads x 360 KB more).
+  const bool scratch_only = probabilities == nullptr;
   float* scratch = nullptr;
-  if (status.ok() && probabilities == nullptr && binary != nullptr) {
+  if (status.ok() && scratch_only && binary != nullptr) {
     scratch = arena.alloc<float>(pixels);
     if (scratch == nullptr) {
       status = Status::Error(StatusCode::kWorkspaceTooSmall, "masks: workspace too small (needs %zu bytes)",
                              kAllMasksArenaBytes);
     }
   }
-  for (int i = 0; status.ok() && i < context.count; ++i) {
-    float* full = probabilities != nullptr ? probabilities + i * pixels : scratch;
-    if (full == nullptr) break;  // neither output requested
-    paste_mask(small + std::size_t(i) * kMaskSide * kMaskSide, context.boxes[i], kH, kW, full);
-    if (binary != nullptr) {
-      for (std::size_t k = 0; k < pixels; ++k) binary[i * pixels + k] = full[k] > weights.mask_thresh ? 1 : 0;
+  const auto paste = [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) {
+      float* full = scratch_only ? scratch : probabilities + i * pixels;
+      paste_mask(small + std::size_t(i) * kMaskSide * kMaskSide, context.boxes[i], kH, kW, full);
+      if (binary != nullptr) {
+        for (std::size_t k = 0; k < pixels; ++k) binary[i * pixels + k] = full[k] > weights.mask_thresh ? 1 : 0;
+      }
     }
+  };
+  if (status.ok() && !scratch_only) {
+    parallel_for(executor, context.count, 1, paste);  // each detection's own image: any split
+  } else if (status.ok() && binary != nullptr) {
+    paste(0, context.count);
   }
   arena.release(mark);
   return status;
