@@ -57,6 +57,8 @@ set_source_files_properties(
   kernels/roi_align.cpp kernels/nms.cpp kernels/reference/roi_align.cpp kernels/reference/nms.cpp
   detector/box_coder.cpp detector/masks.cpp detector/roi_heads.cpp
   PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# The Winograd conv's per-body copies of its transforms must round alike (no FMA contraction).
+set_source_files_properties(kernels/winograd_conv3x3.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 add_library(lwit STATIC ${LWIT_RUNTIME_SOURCES})
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/kernels/dispatch.cpp PROPERTIES

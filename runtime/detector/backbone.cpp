@@ -5,6 +5,7 @@
 #include "detector/trunk_plan.h"
 #include "kernels/conv2d.h"
 #include "kernels/pool.h"
+#include "kernels/winograd_conv3x3.h"
 #include "lwit/sizes.h"
 
 namespace lwit {
@@ -26,6 +27,13 @@ struct BlockBuffers {
   float* ds;  // downsample out
 };
 
+// conv2 runs Winograd F(4,3) where it is stride 1 and at most 256 wide (layer1..3; faster
+// there than im2col, bench_kernels; layer4's 512-wide 10x10 stays on conv2d). trunk_plan.h
+// plans its scratch.
+bool conv2_winograd(const BottleneckWeights& w, const Conv2dShape& s2) {
+  return winograd_conv3x3_applies(s2) && w.conv2.in_c <= trunk_plan::kBackboneWinogradMaxWidth;
+}
+
 Status run_bottleneck(const BottleneckWeights& w, const float* x, int in_h, int in_w,
                       const BlockBuffers& buf, float* y, Arena& arena, Executor& ex) {
   Conv2dEpilogue relu;
@@ -35,7 +43,10 @@ Status run_bottleneck(const BottleneckWeights& w, const float* x, int in_h, int 
                               w.conv1.weight, relu, buf.t1, arena, ex));
   const Conv2dShape s2 = conv_shape(w.conv2.in_c, in_h, in_w, w.conv2.out_c, 3, w.stride, 1);
   relu.bias = w.conv2.bias;
-  LWIT_RETURN_IF_ERROR(conv2d(s2, buf.t1, w.conv2.weight, relu, buf.t2, arena, ex));
+  LWIT_RETURN_IF_ERROR(
+      conv2_winograd(w, s2)
+          ? winograd_conv3x3(kWinogradTileF4, s2, buf.t1, w.conv2.weight, relu, buf.t2, arena, ex)
+          : conv2d(s2, buf.t1, w.conv2.weight, relu, buf.t2, arena, ex));
   const int oh = s2.out_h(), ow = s2.out_w();
   const float* identity = x;
   if (w.downsample.weight) {

@@ -2,9 +2,12 @@
 
 #include <cstdio>
 
+#include "detector/trunk_plan.h"
+
 #include "kernels/conv2d.h"
 #include "kernels/pool.h"
 #include "kernels/upsample.h"
+#include "kernels/winograd_conv3x3.h"
 
 namespace lwit {
 
@@ -18,6 +21,12 @@ Status bind_fpn(const ModelFile& model, FpnWeights* out) {
   }
   return Status::Ok();
 }
+
+// The layer blocks' 3x3 convs: Winograd F(4,3) where it is faster than im2col at one view
+// (bench_kernels BM_Winograd vs BM_Conv3x3Im2col, weights transformed per call): 80, 40 and
+// 20 pixels; the 10x10 level stays on conv2d.
+// (trunk_plan.h plans the scratch of both.)
+static bool fpn_layer_winograd(int level) { return level < trunk_plan::kFpnWinogradLevels; }
 
 Status run_fpn(const FpnWeights& w, const BackboneOutputs& c, Arena& arena, Executor& ex,
                const FpnFeatures& out) {
@@ -47,8 +56,11 @@ Status run_fpn(const FpnWeights& w, const BackboneOutputs& c, Arena& arena, Exec
                            inner[l], inner[l], ex);
     }
     bias.bias = w.layer[l].bias;
-    st = conv2d(conv_shape(kFpnChannels, h, wd, kFpnChannels, 3, 1, 1), inner[l], w.layer[l].weight,
-                bias, out.level[l], arena, ex);
+    const Conv2dShape layer = conv_shape(kFpnChannels, h, wd, kFpnChannels, 3, 1, 1);
+    st = fpn_layer_winograd(l)
+             ? winograd_conv3x3(kWinogradTileF4, layer, inner[l], w.layer[l].weight, bias,
+                                out.level[l], arena, ex)
+             : conv2d(layer, inner[l], w.layer[l].weight, bias, out.level[l], arena, ex);
   }
   if (st.ok()) {
     // LastLevelMaxPool: F.max_pool2d(P5, kernel 1, stride 2, padding 0).

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "detector/box_coder.h"
+#include "kernels/winograd_conv3x3.h"
 
 namespace lwit {
 namespace {
@@ -27,48 +28,76 @@ Status bind_rpn(const ModelFile& model, RpnWeights* out) {
                    &out->bbox_pred);
 }
 
+namespace {
+
+// One level of the head; `transformed`: the 3x3 conv weights for Winograd.
+Status rpn_head_level(const RpnWeights& w, const FpnFeatures& features, int level,
+                      const float* transformed, Arena& arena, Executor& executor,
+                      float* objectness, float (*deltas)[4]) {
+  const int h = features.height[level], wd = features.width[level];
+  if (h != fpn_level_size(level) || wd != fpn_level_size(level) || features.level[level] == nullptr) {
+    return Status::Error(StatusCode::kInvalidArgument, "rpn: pyramid level %d is %dx%d, expected %dx%d",
+                         level, h, wd, fpn_level_size(level), fpn_level_size(level));
+  }
+  const std::size_t mark = arena.mark();
+  const int cells = h * wd;
+  float* t = arena.alloc<float>(std::size_t(kFpnChannels) * cells);
+  float* cls = arena.alloc<float>(std::size_t(kAnchorsPerLocation) * cells);
+  float* box = arena.alloc<float>(std::size_t(4 * kAnchorsPerLocation) * cells);
+  if (arena.failed()) {
+    arena.release(mark);
+    return Status::Error(StatusCode::kWorkspaceTooSmall, "rpn: workspace too small for level %d", level);
+  }
+  Conv2dEpilogue conv_epilogue;
+  conv_epilogue.bias = w.conv.bias;
+  conv_epilogue.relu = true;
+  const Conv2dShape conv = conv_shape(kFpnChannels, h, wd, kFpnChannels, 3, 1, 1);
+  LWIT_RETURN_IF_ERROR(level < rpn_plan::kWinogradLevels
+                           ? winograd_conv3x3_transformed(rpn_plan::kWinogradTile, conv, 1,
+                                                          features.level[level], transformed,
+                                                          conv_epilogue, t, arena, executor)
+                           : conv2d(conv, features.level[level], w.conv.weight, conv_epilogue, t,
+                                    arena, executor));
+  Conv2dEpilogue cls_epilogue;
+  cls_epilogue.bias = w.cls_logits.bias;
+  LWIT_RETURN_IF_ERROR(conv2d(conv_shape(kFpnChannels, h, wd, kAnchorsPerLocation, 1, 1, 0), t,
+                              w.cls_logits.weight, cls_epilogue, cls, arena, executor));
+  Conv2dEpilogue box_epilogue;
+  box_epilogue.bias = w.bbox_pred.bias;
+  LWIT_RETURN_IF_ERROR(conv2d(conv_shape(kFpnChannels, h, wd, 4 * kAnchorsPerLocation, 1, 1, 0), t,
+                              w.bbox_pred.weight, box_epilogue, box, arena, executor));
+  // permute_and_flatten: [A, H, W] -> (y, x, a); [A * 4, H, W] -> (y, x, a) x 4.
+  const int offset = level_offset(level);
+  for (int cell = 0; cell < cells; ++cell) {
+    for (int a = 0; a < kAnchorsPerLocation; ++a) {
+      const int anchor = offset + cell * kAnchorsPerLocation + a;
+      objectness[anchor] = cls[a * cells + cell];
+      for (int c = 0; c < 4; ++c) deltas[anchor][c] = box[(a * 4 + c) * cells + cell];
+    }
+  }
+  arena.release(mark);
+  return Status::Ok();
+}
+
+}  // namespace
+
 Status rpn_head(const RpnWeights& w, const FpnFeatures& features, Arena& arena, Executor& executor,
                 float* objectness, float (*deltas)[4]) {
-  for (int level = 0; level < kFpnLevels; ++level) {
-    const int h = features.height[level], wd = features.width[level];
-    if (h != fpn_level_size(level) || wd != fpn_level_size(level) || features.level[level] == nullptr) {
-      return Status::Error(StatusCode::kInvalidArgument, "rpn: pyramid level %d is %dx%d, expected %dx%d",
-                           level, h, wd, fpn_level_size(level), fpn_level_size(level));
-    }
-    const std::size_t mark = arena.mark();
-    const int cells = h * wd;
-    float* t = arena.alloc<float>(std::size_t(kFpnChannels) * cells);
-    float* cls = arena.alloc<float>(std::size_t(kAnchorsPerLocation) * cells);
-    float* box = arena.alloc<float>(std::size_t(4 * kAnchorsPerLocation) * cells);
-    if (arena.failed()) {
-      return Status::Error(StatusCode::kWorkspaceTooSmall, "rpn: workspace too small for level %d", level);
-    }
-    Conv2dEpilogue conv_epilogue;
-    conv_epilogue.bias = w.conv.bias;
-    conv_epilogue.relu = true;
-    LWIT_RETURN_IF_ERROR(conv2d(conv_shape(kFpnChannels, h, wd, kFpnChannels, 3, 1, 1),
-                                features.level[level], w.conv.weight, conv_epilogue, t, arena,
-                                executor));
-    Conv2dEpilogue cls_epilogue;
-    cls_epilogue.bias = w.cls_logits.bias;
-    LWIT_RETURN_IF_ERROR(conv2d(conv_shape(kFpnChannels, h, wd, kAnchorsPerLocation, 1, 1, 0), t,
-                                w.cls_logits.weight, cls_epilogue, cls, arena, executor));
-    Conv2dEpilogue box_epilogue;
-    box_epilogue.bias = w.bbox_pred.bias;
-    LWIT_RETURN_IF_ERROR(conv2d(conv_shape(kFpnChannels, h, wd, 4 * kAnchorsPerLocation, 1, 1, 0), t,
-                                w.bbox_pred.weight, box_epilogue, box, arena, executor));
-    // permute_and_flatten: [A, H, W] -> (y, x, a); [A * 4, H, W] -> (y, x, a) x 4.
-    const int offset = level_offset(level);
-    for (int cell = 0; cell < cells; ++cell) {
-      for (int a = 0; a < kAnchorsPerLocation; ++a) {
-        const int anchor = offset + cell * kAnchorsPerLocation + a;
-        objectness[anchor] = cls[a * cells + cell];
-        for (int c = 0; c < 4; ++c) deltas[anchor][c] = box[(a * 4 + c) * cells + cell];
-      }
-    }
-    arena.release(mark);
+  // The 3x3 conv of the rpn_plan::kWinogradLevels finest levels runs Winograd
+  // (rpn_plan::kWinogradTile) on weights transformed once for all of them; the coarser
+  // levels stay on conv2d.
+  const std::size_t head_mark = arena.mark();
+  float* transformed = arena.alloc<float>(rpn_plan::kWinogradWeightFloats);
+  if (!transformed) {
+    return Status::Error(StatusCode::kWorkspaceTooSmall, "rpn: workspace too small for the conv weights");
   }
-  return Status::Ok();
+  Status st = winograd_transform_weights(rpn_plan::kWinogradTile, kFpnChannels, kFpnChannels, w.conv.weight,
+                                         transformed, executor);
+  for (int level = 0; level < kFpnLevels && st.ok(); ++level) {
+    st = rpn_head_level(w, features, level, transformed, arena, executor, objectness, deltas);
+  }
+  arena.release(head_mark);
+  return st;
 }
 
 Status rpn_filter_proposals(const float* objectness, const float (*deltas)[4],

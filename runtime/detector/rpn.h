@@ -16,6 +16,7 @@
 #include "detector/trunk_plan.h"
 #include "kernels/conv2d.h"
 #include "kernels/nms.h"
+#include "kernels/winograd_conv3x3.h"
 #include "lwit/executor.h"
 #include "lwit/model_file.h"
 #include "lwit/status.h"
@@ -66,8 +67,21 @@ using trunk_plan::buffer;
 using trunk_plan::max2;
 constexpr std::size_t kLevel0 = std::size_t(fpn_level_size(0)) * fpn_level_size(0);
 constexpr std::size_t kHeadOutputs = buffer(kTotalAnchors) + buffer(4 * std::size_t(kTotalAnchors));
-constexpr std::size_t kHeadTemps = buffer(256 * kLevel0) + buffer(3 * kLevel0) +
-                                   buffer(12 * kLevel0) + conv2d_scratch_bytes();
+// The head's 3x3 conv: Winograd F(2,3) on the kWinogradLevels finest levels (80, 40, 20 at
+// kPad = 320; faster there than im2col, bench_kernels), its weights transformed once per
+// call of rpn_head and kept over the levels; conv2d on the coarser ones. Not F(4,3): its
+// rounding reorders the near-tied proposals of a uniform view (test_heads_stages,
+// mean_colour: 264 of 1000 rows differ from torchvision's, 10 allowed; F(2,3) and im2col: 0).
+constexpr int kWinogradLevels = 3;
+constexpr int kWinogradTile = kWinogradTileF2;
+constexpr std::size_t kWinogradWeightFloats =
+    winograd_weight_floats(kWinogradTile, kFpnChannels, kFpnChannels);
+constexpr std::size_t kHeadConvScratch = max2(
+    conv2d_scratch_bytes(),
+    winograd_conv3x3_transformed_scratch_bytes(kWinogradTile, kFpnChannels, kFpnChannels,
+                                               fpn_level_size(0), fpn_level_size(0)));
+constexpr std::size_t kHeadTemps = buffer(kWinogradWeightFloats) + buffer(256 * kLevel0) +
+                                   buffer(3 * kLevel0) + buffer(12 * kLevel0) + kHeadConvScratch;
 constexpr std::size_t min_size(std::size_t a, std::size_t b) { return a < b ? a : b; }
 // The most candidates the per-level top-n can give (3375 at kPad = 320).
 constexpr std::size_t kCandidates =

@@ -6,6 +6,7 @@
 #include <cstddef>
 
 #include "kernels/conv2d.h"
+#include "kernels/winograd_conv3x3.h"
 #include "lwit/sizes.h"
 
 namespace lwit {
@@ -33,16 +34,38 @@ constexpr std::size_t kStemTemps = buffer(64 * kS4 * kS4) + buffer(64 * kStem * 
 // 128 x S4^2 before the stride), conv2 out (64 x S4^2).
 constexpr std::size_t kBlockTemps = buffer(64 * kS4 * kS4) + 2 * buffer(256 * kS4 * kS4) +
                                     buffer(128 * kS4 * kS4) + buffer(64 * kS4 * kS4);
-constexpr std::size_t kBackboneTemps = max2(kStemTemps, kBlockTemps) + conv2d_scratch_bytes();
+// Conv scratch: im2col's, or Winograd F(4,3)'s for the stride-1 conv2s at most
+// kBackboneWinogradMaxWidth wide (backbone.cpp): layer1 (64 at S4), layer2 (128 at S8),
+// layer3 (256 at S16).
+constexpr int kBackboneWinogradMaxWidth = 256;
+constexpr std::size_t conv2_winograd_scratch(int width, std::size_t side) {
+  return width <= kBackboneWinogradMaxWidth
+             ? winograd_conv3x3_scratch_bytes(kWinogradTileF4, width, width, int(side), int(side))
+             : 0;
+}
+constexpr std::size_t kBackboneConvScratch =
+    max2(conv2d_scratch_bytes(), max2(conv2_winograd_scratch(64, kS4),
+                                      max2(conv2_winograd_scratch(128, kS8), conv2_winograd_scratch(256, kS16))));
+constexpr std::size_t kBackboneTemps = max2(kStemTemps, kBlockTemps) + kBackboneConvScratch;
 constexpr std::size_t kBackboneArenaBytes = kBackboneOutputs + kBackboneTemps;
 
 // FPN: the pyramid itself (kept), and one lateral buffer per level (released).
 constexpr std::size_t kFpnOutputBytes = buffer(256 * kS4 * kS4) + buffer(256 * kS8 * kS8) +
                                         buffer(256 * kS16 * kS16) + buffer(256 * kS32 * kS32) +
                                         buffer(256 * kS64 * kS64);
+// The layer blocks of the kFpnWinogradLevels finest levels run Winograd F(4,3) (fpn.cpp).
+constexpr int kFpnWinogradLevels = 3;
+constexpr std::size_t fpn_winograd_scratch(int level, std::size_t side) {
+  return level < kFpnWinogradLevels
+             ? winograd_conv3x3_scratch_bytes(kWinogradTileF4, 256, 256, int(side), int(side))
+             : 0;
+}
+constexpr std::size_t kFpnConvScratch =
+    max2(max2(conv2d_scratch_bytes(), fpn_winograd_scratch(0, kS4)),
+         max2(max2(fpn_winograd_scratch(1, kS8), fpn_winograd_scratch(2, kS16)), fpn_winograd_scratch(3, kS32)));
 constexpr std::size_t kFpnTemps = buffer(256 * kS4 * kS4) + buffer(256 * kS8 * kS8) +
                                   buffer(256 * kS16 * kS16) + buffer(256 * kS32 * kS32) +
-                                  conv2d_scratch_bytes();
+                                  kFpnConvScratch;
 
 // run_trunk: pyramid, then C2..C5, then max(backbone temporaries, FPN temporaries).
 // + kAlignment for the first buffer's alignment pad at an unaligned arena position.

@@ -1,12 +1,16 @@
 #include "kernels/winograd_conv3x3.h"
 
+#include "kernels/dispatch.h"
+
 namespace lwit {
 namespace {
 
 // Tiles transformed together: the transforms are written lane-wise so that the compiler
 // vectorizes them across tiles (whatever vector width the build targets).
 constexpr int kLanes = 16;
-static_assert(kWinogradBlockTiles % kLanes == 0, "a block is whole lane groups");
+static_assert(kGemmPanel % kLanes == 0, "a GEMM panel is whole lane groups");
+using winograd_detail::block_point_floats;
+using winograd_detail::weight_point_floats;
 
 // The 1-D transforms of F(m, 3) (Lavin & Gray 2016), on kLanes tiles at once:
 // x[i * xs + l] -> y[i * ys + l]. B^T: alpha -> alpha (input), G: 3 -> alpha (filter),
@@ -26,12 +30,14 @@ struct Transforms<2> {
       y[3 * ys + l] = d1 - d3;
     }
   }
-  static void filter(const float* g, long gs, float* u, long us) {
-    const float g0 = g[0], g1 = g[gs], g2 = g[2 * gs];
-    u[0] = g0;
-    u[us] = 0.5f * ((g0 + g2) + g1);
-    u[2 * us] = 0.5f * ((g0 + g2) - g1);
-    u[3 * us] = g2;
+  static void filter(const float* __restrict x, long xs, float* __restrict y, long ys) {
+    for (int l = 0; l < kLanes; ++l) {
+      const float g0 = x[l], g1 = x[xs + l], g2 = x[2 * xs + l];
+      y[l] = g0;
+      y[ys + l] = 0.5f * ((g0 + g2) + g1);
+      y[2 * ys + l] = 0.5f * ((g0 + g2) - g1);
+      y[3 * ys + l] = g2;
+    }
   }
   static void output(const float* __restrict x, long xs, float* __restrict y, long ys) {
     for (int l = 0; l < kLanes; ++l) {
@@ -57,14 +63,16 @@ struct Transforms<4> {
       y[5 * ys + l] = (4.0f * d1 - 5.0f * d3) + d5;
     }
   }
-  static void filter(const float* g, long gs, float* u, long us) {
-    const float g0 = g[0], g1 = g[gs], g2 = g[2 * gs];
-    u[0] = 0.25f * g0;
-    u[us] = (-1.0f / 6.0f) * ((g0 + g2) + g1);
-    u[2 * us] = (-1.0f / 6.0f) * ((g0 + g2) - g1);
-    u[3 * us] = (1.0f / 24.0f) * g0 + (1.0f / 12.0f) * g1 + (1.0f / 6.0f) * g2;
-    u[4 * us] = (1.0f / 24.0f) * g0 - (1.0f / 12.0f) * g1 + (1.0f / 6.0f) * g2;
-    u[5 * us] = g2;
+  static void filter(const float* __restrict x, long xs, float* __restrict y, long ys) {
+    for (int l = 0; l < kLanes; ++l) {
+      const float g0 = x[l], g1 = x[xs + l], g2 = x[2 * xs + l];
+      y[l] = 0.25f * g0;
+      y[ys + l] = (-1.0f / 6.0f) * ((g0 + g2) + g1);
+      y[2 * ys + l] = (-1.0f / 6.0f) * ((g0 + g2) - g1);
+      y[3 * ys + l] = (1.0f / 24.0f) * g0 + (1.0f / 12.0f) * g1 + (1.0f / 6.0f) * g2;
+      y[4 * ys + l] = (1.0f / 24.0f) * g0 - (1.0f / 12.0f) * g1 + (1.0f / 6.0f) * g2;
+      y[5 * ys + l] = g2;
+    }
   }
   static void output(const float* __restrict x, long xs, float* __restrict y, long ys) {
     for (int l = 0; l < kLanes; ++l) {
@@ -92,9 +100,10 @@ struct Problem {
   const float* input;
   const Conv2dEpilogue* epilogue;
   float* output;
-  float* v;        // [alpha^2][in_c][kWinogradBlockTiles]
-  float* m;        // [alpha^2][out_c][kWinogradBlockTiles]
-  int t0, tiles;   // the block: global tiles [t0, t0 + tiles), tiles a multiple of kLanes
+  int block;       // tiles per block (winograd_block_tiles)
+  float* v;        // alpha^2 planes of block_point_floats(in_c): [block / 32][in_c][32] (panels)
+  float* m;        // alpha^2 planes of block_point_floats(out_c): [out_c][block]
+  int t0, tiles;   // this block: global tiles [t0, t0 + tiles), whole GEMM panels
   int real_tiles;  // of which the first real_tiles exist
 };
 
@@ -105,7 +114,7 @@ void input_transform_channel(const Problem& p, int c) {
   constexpr int A = T::kAlpha;
   const int h = p.s.in_h, w = p.s.in_w;
   const long plane = long(h) * w;
-  const long point_stride = long(p.s.in_c) * kWinogradBlockTiles;
+  const long point_stride = long(block_point_floats(p.s.in_c, p.block));
   alignas(64) float d[A * A * kLanes];
   alignas(64) float t[A * A * kLanes];
   for (int g = 0; g < p.tiles; g += kLanes) {
@@ -133,7 +142,7 @@ void input_transform_channel(const Problem& p, int c) {
     }
     // Columns (B^T d), then rows ((B^T d) B).
     for (int j = 0; j < A; ++j) T::input(d + j * kLanes, A * kLanes, t + j * kLanes, A * kLanes);
-    float* dst = p.v + long(c) * kWinogradBlockTiles + g;
+    float* dst = p.v + (long(g / kGemmPanel) * p.s.in_c + c) * kGemmPanel + g % kGemmPanel;
     for (int i = 0; i < A; ++i) {
       float row[A * kLanes];
       T::input(t + i * A * kLanes, kLanes, row, kLanes);
@@ -152,14 +161,14 @@ void output_transform_channel(const Problem& p, int o) {
   constexpr int A = T::kAlpha;
   const int h = p.s.in_h, w = p.s.in_w;
   const long plane = long(h) * w;
-  const long point_stride = long(p.s.out_c) * kWinogradBlockTiles;
+  const long point_stride = long(block_point_floats(p.s.out_c, p.block));
   const Conv2dEpilogue& ep = *p.epilogue;
   const float bias = ep.bias ? ep.bias[o] : 0.0f;
   alignas(64) float mm[A * A * kLanes];
   alignas(64) float t[M * A * kLanes];
   alignas(64) float y[M * M * kLanes];
   for (int g = 0; g < p.tiles; g += kLanes) {
-    const float* src = p.m + long(o) * kWinogradBlockTiles + g;
+    const float* src = p.m + long(o) * p.block + g;
     for (int xi = 0; xi < A * A; ++xi)
       for (int l = 0; l < kLanes; ++l) mm[xi * kLanes + l] = src[xi * point_stride + l];
     // Columns (A^T M), then rows ((A^T M) A).
@@ -186,23 +195,99 @@ void output_transform_channel(const Problem& p, int o) {
   }
 }
 
+// U = G g G^T of filters [begin, end), kLanes input channels at a time (lane-wise, as the
+// tiles).
+struct WeightJob {
+  int in_c, out_c;
+  const float* weight;
+  float* u;
+};
+
 template <int M>
-void transform_weights(int in_c, int out_c, const float* weight, float* u, Executor& ex) {
+void weight_filters(const WeightJob& j, int64_t begin, int64_t end) {
   using T = Transforms<M>;
   constexpr int A = T::kAlpha;
-  const long point_stride = long(out_c) * in_c;
-  parallel_for(ex, out_c, 1, [&](int64_t begin, int64_t end) {
-    for (int64_t o = begin; o < end; ++o) {
-      for (int c = 0; c < in_c; ++c) {
-        const float* g = weight + (o * in_c + c) * 9;
-        float gt[A * 3], r[A * A];
-        for (int kx = 0; kx < 3; ++kx) T::filter(g + kx, 3, gt + kx, 3);    // G g: A x 3
-        for (int i = 0; i < A; ++i) T::filter(gt + i * 3, 1, r + i * A, 1);  // (G g) G^T
-        float* dst = u + o * in_c + c;
-        for (int xi = 0; xi < A * A; ++xi) dst[xi * point_stride] = r[xi];
-      }
+  const long point_stride = long(weight_point_floats(j.in_c, j.out_c));
+  alignas(64) float g[9 * kLanes], gt[A * 3 * kLanes], r[A * A * kLanes];
+  for (int64_t o = begin; o < end; ++o) {
+    for (int c0 = 0; c0 < j.in_c; c0 += kLanes) {
+      const int lanes = j.in_c - c0 < kLanes ? j.in_c - c0 : kLanes;
+      for (int l = 0; l < kLanes; ++l)
+        for (int k = 0; k < 9; ++k)
+          g[k * kLanes + l] = l < lanes ? j.weight[(o * j.in_c + c0 + l) * 9 + k] : 0.0f;
+      // Columns (G g: A x 3), then rows ((G g) G^T: A x A).
+      for (int kx = 0; kx < 3; ++kx) T::filter(g + kx * kLanes, 3 * kLanes, gt + kx * kLanes, 3 * kLanes);
+      for (int i = 0; i < A; ++i) T::filter(gt + i * 3 * kLanes, kLanes, r + i * A * kLanes, kLanes);
+      float* dst = j.u + o * j.in_c + c0;
+      for (int xi = 0; xi < A * A; ++xi)
+        for (int l = 0; l < lanes; ++l) dst[xi * point_stride + l] = r[xi * kLanes + l];
     }
-  });
+  }
+}
+
+template <int M>
+void input_channels(const Problem& p, int64_t begin, int64_t end) {
+  for (int64_t c = begin; c < end; ++c) input_transform_channel<M>(p, int(c));
+}
+
+template <int M>
+void output_channels(const Problem& p, int64_t begin, int64_t end) {
+  for (int64_t o = begin; o < end; ++o) output_transform_channel<M>(p, int(o));
+}
+
+// The three transform stages as run for the active GEMM body. On x86-64 the AVX2 and
+// AVX-512 bodies get copies of the same C++ compiled for their vector width (flatten:
+// the transforms are inlined into each copy); the plain body runs the portable build's.
+// This file is compiled with -ffp-contract=off (runtime/CMakeLists.txt), so no copy fuses
+// a multiply-add and all of them round alike: results stay bit-identical across bodies.
+template <int M>
+struct Stages {
+  void (*weights)(const WeightJob&, int64_t, int64_t);
+  void (*input)(const Problem&, int64_t, int64_t);
+  void (*output)(const Problem&, int64_t, int64_t);
+};
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define LWIT_WINOGRAD_COPIES(isa, target_spec)                                                  \
+  template <int M>                                                                            \
+  __attribute__((target(target_spec), flatten)) void weight_filters_##isa(                    \
+      const WeightJob& j, int64_t begin, int64_t end) {                                       \
+    weight_filters<M>(j, begin, end);                                                         \
+  }                                                                                           \
+  template <int M>                                                                            \
+  __attribute__((target(target_spec), flatten)) void input_channels_##isa(                    \
+      const Problem& p, int64_t begin, int64_t end) {                                         \
+    input_channels<M>(p, begin, end);                                                         \
+  }                                                                                           \
+  template <int M>                                                                            \
+  __attribute__((target(target_spec), flatten)) void output_channels_##isa(                   \
+      const Problem& p, int64_t begin, int64_t end) {                                         \
+    output_channels<M>(p, begin, end);                                                        \
+  }
+LWIT_WINOGRAD_COPIES(avx512, "avx512f")
+LWIT_WINOGRAD_COPIES(avx2, "avx2")
+#undef LWIT_WINOGRAD_COPIES
+#endif
+
+template <int M>
+Stages<M> stages() {
+  switch (kernels::active_isa()) {
+#if defined(__x86_64__) && defined(__GNUC__)
+    case kernels::Isa::kAvx512:
+      return {&weight_filters_avx512<M>, &input_channels_avx512<M>, &output_channels_avx512<M>};
+    case kernels::Isa::kAvx2:
+      return {&weight_filters_avx2<M>, &input_channels_avx2<M>, &output_channels_avx2<M>};
+#endif
+    default:
+      return {&weight_filters<M>, &input_channels<M>, &output_channels<M>};
+  }
+}
+
+template <int M>
+void transform_weights(int in_c, int out_c, const float* weight, float* u, Executor& ex) {
+  const WeightJob job{in_c, out_c, weight, u};
+  const Stages<M> st = stages<M>();
+  parallel_for(ex, out_c, 1, [&](int64_t begin, int64_t end) { st.weights(job, begin, end); });
 }
 
 template <int M>
@@ -217,38 +302,30 @@ Status run(const Conv2dShape& s, int batch, const float* input, const float* u,
   p.input = input;
   p.epilogue = &ep;
   p.output = output;
-  p.v = static_cast<float*>(scratch.alloc_bytes(
-      winograd_detail::rounded(sizeof(float) * P * std::size_t(s.in_c) * kWinogradBlockTiles)));
-  p.m = static_cast<float*>(scratch.alloc_bytes(
-      winograd_detail::rounded(sizeof(float) * P * std::size_t(s.out_c) * kWinogradBlockTiles)));
+  p.block = winograd_block_tiles(M, s.in_h, s.in_w, batch);
+  const long v_stride = long(block_point_floats(s.in_c, p.block));
+  const long m_stride = long(block_point_floats(s.out_c, p.block));
+  p.v = static_cast<float*>(scratch.alloc_bytes(winograd_detail::rounded(sizeof(float) * P * v_stride)));
+  p.m = static_cast<float*>(scratch.alloc_bytes(winograd_detail::rounded(sizeof(float) * P * m_stride)));
   if (!p.v || !p.m) {
     scratch.release(mark);
     return Status::Error(StatusCode::kWorkspaceTooSmall, "winograd_conv3x3: needs %zu scratch bytes",
-                         winograd_conv3x3_transformed_scratch_bytes(M, s.in_c, s.out_c));
+                         winograd_conv3x3_transformed_scratch_bytes(M, s.in_c, s.out_c, s.in_h, s.in_w, batch));
   }
-  // Blocks of equal size (whole lane groups), so the last one is not a sliver.
   const int total = p.grid.count() * batch;
-  const int blocks = (total + kWinogradBlockTiles - 1) / kWinogradBlockTiles;
-  int per_block = (total + blocks - 1) / blocks;
-  per_block = (per_block + kLanes - 1) / kLanes * kLanes;
+  const Stages<M> stage = stages<M>();
   const GemmEpilogue none;
   Status st;
-  for (p.t0 = 0; p.t0 < total && st.ok(); p.t0 += per_block) {
-    p.real_tiles = total - p.t0 < per_block ? total - p.t0 : per_block;
-    p.tiles = (p.real_tiles + kLanes - 1) / kLanes * kLanes;
-    parallel_for(ex, s.in_c, 1, [&](int64_t begin, int64_t end) {
-      for (int64_t c = begin; c < end; ++c) input_transform_channel<M>(p, int(c));
-    });
+  for (p.t0 = 0; p.t0 < total && st.ok(); p.t0 += p.block) {
+    p.real_tiles = total - p.t0 < p.block ? total - p.t0 : p.block;
+    p.tiles = (p.real_tiles + kGemmPanel - 1) / kGemmPanel * kGemmPanel;
+    parallel_for(ex, s.in_c, 1, [&](int64_t begin, int64_t end) { stage.input(p, begin, end); });
     for (int xi = 0; xi < P && st.ok(); ++xi) {
-      st = gemm(s.out_c, p.tiles, s.in_c, u + long(xi) * s.out_c * s.in_c, s.in_c,
-                p.v + long(xi) * s.in_c * kWinogradBlockTiles, kWinogradBlockTiles, false,
-                p.m + long(xi) * s.out_c * kWinogradBlockTiles, kWinogradBlockTiles, none, scratch,
-                ex);
+      st = gemm_prepacked_b(s.out_c, p.tiles, s.in_c, u + xi * long(weight_point_floats(s.in_c, s.out_c)),
+                            s.in_c, p.v + xi * v_stride, p.m + xi * m_stride, p.block, none, ex);
     }
     if (!st.ok()) break;
-    parallel_for(ex, s.out_c, 1, [&](int64_t begin, int64_t end) {
-      for (int64_t o = begin; o < end; ++o) output_transform_channel<M>(p, int(o));
-    });
+    parallel_for(ex, s.out_c, 1, [&](int64_t begin, int64_t end) { stage.output(p, begin, end); });
   }
   scratch.release(mark);
   return st;
@@ -311,7 +388,7 @@ Status winograd_conv3x3(int tile, const Conv2dShape& s, const float* input, cons
       winograd_detail::rounded(sizeof(float) * winograd_weight_floats(tile, s.in_c, s.out_c))));
   if (!u) {
     return Status::Error(StatusCode::kWorkspaceTooSmall, "winograd_conv3x3: needs %zu scratch bytes",
-                         winograd_conv3x3_scratch_bytes(tile, s.in_c, s.out_c));
+                         winograd_conv3x3_scratch_bytes(tile, s.in_c, s.out_c, s.in_h, s.in_w));
   }
   Status st = winograd_transform_weights(tile, s.in_c, s.out_c, weight, u, executor);
   if (st.ok()) {

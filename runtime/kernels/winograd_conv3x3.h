@@ -8,7 +8,8 @@
 // The image is cut into m x m output tiles (alpha = m + 2 input tiles, overlapping by 2).
 // Per tile and channel, V = B^T d B; per filter, U = G g G^T (alpha x alpha each); then
 // for each of the alpha^2 transform points xi one GEMM  M[xi] = U[xi] (O x C) . V[xi]
-// (C x tiles) on the project's gemm (every ISA body); then y = A^T M A per tile, + bias,
+// (C x tiles) on the project's gemm (gemm_prepacked_b: V is written straight into the
+// panels the GEMM bodies read, so nothing is copied; every ISA body); then y = A^T M A per tile, + bias,
 // + residual, ReLU. m = 2 (F(2,3): 16 GEMMs, 2.25x fewer multiplies than direct) or
 // m = 4 (F(4,3): 36 GEMMs, 4x fewer; larger rounding error: see the tests).
 //
@@ -18,9 +19,10 @@
 // by all bodies, the GEMMs are bit-identical across bodies), so results are bit-identical
 // for any thread count and body.
 //
-// Tiles are processed kWinogradBlockTiles at a time, so the scratch is bounded by the
-// channel counts alone (winograd_*_scratch_bytes(), exact: the worst case over the
-// arena's alignment). Never allocates on the heap, never throws.
+// Tiles are processed at most kWinogradBlockTiles at a time, so the scratch is bounded
+// (winograd_*_scratch_bytes(), exact: the worst case over the arena's alignment; at most
+// the value for a large image). No scratch for the GEMMs. Never allocates on the heap,
+// never throws.
 #pragma once
 
 #include <cstddef>
@@ -37,31 +39,49 @@ namespace lwit {
 // Output tile side m: 2 or 4.
 constexpr int kWinogradTileF2 = 2;
 constexpr int kWinogradTileF4 = 4;
-// Tiles per block of the transform-domain GEMMs (a multiple of the transforms' lane count).
-constexpr int kWinogradBlockTiles = 128;
+// Most tiles per block of the transform-domain GEMMs.
+constexpr int kWinogradBlockTiles = 64;
 
 constexpr int winograd_points(int tile) { return (tile + 2) * (tile + 2); }
+
+// Tiles per block for `batch` images of h x w: the tiles split into equal blocks of at most
+// kWinogradBlockTiles, each rounded up to whole GEMM panels (so a small image takes a small
+// block, and the last block of a large one is not a sliver).
+constexpr int winograd_block_tiles(int tile, int h, int w, int batch) {
+  const long total = long((h + tile - 1) / tile) * ((w + tile - 1) / tile) * batch;
+  const long blocks = (total + kWinogradBlockTiles - 1) / kWinogradBlockTiles;
+  const long per_block = blocks > 0 ? (total + blocks - 1) / blocks : 1;
+  return int((per_block + kGemmPanel - 1) / kGemmPanel * kGemmPanel);
+}
 
 namespace winograd_detail {
 constexpr std::size_t rounded(std::size_t bytes) {
   return (bytes + kAlignment - 1) / kAlignment * kAlignment;
 }
-// gemm()'s scratch at an aligned arena position (gemm_scratch_bytes() holds one alignment
-// pad on top of it; the Winograd buffers before it leave the arena aligned).
-constexpr std::size_t gemm_aligned_bytes() { return gemm_scratch_bytes() - kAlignment; }
+// Floats between the planes of consecutive transform points beyond their size: the planes
+// are otherwise a power of two apart (256 x 128 floats, ...), and the transforms, which
+// touch every point of a tile at once, would map them all to one cache set.
+constexpr std::size_t kPointPad = 16;
+constexpr std::size_t weight_point_floats(int in_c, int out_c) {
+  return std::size_t(in_c) * out_c + kPointPad;
+}
+constexpr std::size_t block_point_floats(int channels, int block_tiles) {
+  return std::size_t(channels) * block_tiles + kPointPad;
+}
 // The transform-domain input and output of one block of tiles.
-constexpr std::size_t block_bytes(int tile, int in_c, int out_c) {
-  return rounded(sizeof(float) * winograd_points(tile) * std::size_t(in_c) * kWinogradBlockTiles) +
-         rounded(sizeof(float) * winograd_points(tile) * std::size_t(out_c) * kWinogradBlockTiles);
+constexpr std::size_t block_bytes(int tile, int in_c, int out_c, int block_tiles) {
+  return rounded(sizeof(float) * winograd_points(tile) * block_point_floats(in_c, block_tiles)) +
+         rounded(sizeof(float) * winograd_points(tile) * block_point_floats(out_c, block_tiles));
 }
 }  // namespace winograd_detail
 
 // True for the layers this kernel computes: 3x3, stride 1, pad 1, dilation 1.
 bool winograd_conv3x3_applies(const Conv2dShape& shape);
 
-// Floats of transformed weights [alpha^2][out_c][in_c].
+// Floats of transformed weights: alpha^2 planes [out_c][in_c], each followed by
+// winograd_detail::kPointPad unused floats.
 constexpr std::size_t winograd_weight_floats(int tile, int in_c, int out_c) {
-  return std::size_t(winograd_points(tile)) * in_c * out_c;
+  return std::size_t(winograd_points(tile)) * winograd_detail::weight_point_floats(in_c, out_c);
 }
 
 // U = G g G^T of every filter: weight [out_c, in_c, 3, 3] -> transformed
@@ -69,17 +89,31 @@ constexpr std::size_t winograd_weight_floats(int tile, int in_c, int out_c) {
 Status winograd_transform_weights(int tile, int in_c, int out_c, const float* weight,
                                   float* transformed, Executor& executor);
 
-// Scratch bytes of winograd_conv3x3_transformed() (any H, W, batch).
-constexpr std::size_t winograd_conv3x3_transformed_scratch_bytes(int tile, int in_c, int out_c) {
-  return (kAlignment - 1) + winograd_detail::block_bytes(tile, in_c, out_c) +
-         winograd_detail::gemm_aligned_bytes();
+// Scratch bytes of winograd_conv3x3_transformed() for `batch` images of in_h x in_w.
+constexpr std::size_t winograd_conv3x3_transformed_scratch_bytes(int tile, int in_c, int out_c,
+                                                                 int in_h, int in_w, int batch = 1) {
+  return (kAlignment - 1) +
+         winograd_detail::block_bytes(tile, in_c, out_c, winograd_block_tiles(tile, in_h, in_w, batch));
 }
 
-// Scratch bytes of winograd_conv3x3() (transformed weights + the above), any H, W.
+// The same for any image size and batch (the most a block takes).
+constexpr std::size_t winograd_conv3x3_transformed_scratch_bytes(int tile, int in_c, int out_c) {
+  return (kAlignment - 1) + winograd_detail::block_bytes(tile, in_c, out_c, kWinogradBlockTiles);
+}
+
+// Scratch bytes of winograd_conv3x3() (transformed weights + the above) for an in_h x in_w image.
+constexpr std::size_t winograd_conv3x3_scratch_bytes(int tile, int in_c, int out_c, int in_h,
+                                                     int in_w) {
+  return (kAlignment - 1) +
+         winograd_detail::rounded(sizeof(float) * winograd_weight_floats(tile, in_c, out_c)) +
+         winograd_detail::block_bytes(tile, in_c, out_c, winograd_block_tiles(tile, in_h, in_w, 1));
+}
+
+// The same for any image size.
 constexpr std::size_t winograd_conv3x3_scratch_bytes(int tile, int in_c, int out_c) {
   return (kAlignment - 1) +
          winograd_detail::rounded(sizeof(float) * winograd_weight_floats(tile, in_c, out_c)) +
-         winograd_detail::block_bytes(tile, in_c, out_c) + winograd_detail::gemm_aligned_bytes();
+         winograd_detail::block_bytes(tile, in_c, out_c, kWinogradBlockTiles);
 }
 
 // With weights already transformed (winograd_transform_weights): `batch` images of the same

@@ -102,14 +102,15 @@ std::vector<float> run_wino(int tile, const Case& k, const Data& d, lwit::Execut
   lwit::Status st;
   if (direct_api) {
     REQUIRE(k.batch == 1);
-    lwit_test::TestArena arena(lwit::winograd_conv3x3_scratch_bytes(tile, k.c, k.o));
+    lwit_test::TestArena arena(lwit::winograd_conv3x3_scratch_bytes(tile, k.c, k.o, k.h, k.w));
     lwit_test::AllocationCounter counter;
     st = lwit::winograd_conv3x3(tile, d.s, d.in.data(), d.w.data(), d.ep, out.data(), arena.arena, ex);
     if (count_allocations) CHECK(counter.count() == 0);
   } else {
     std::vector<float> u(lwit::winograd_weight_floats(tile, k.c, k.o));
     REQUIRE(lwit::winograd_transform_weights(tile, k.c, k.o, d.w.data(), u.data(), ex).ok());
-    lwit_test::TestArena arena(lwit::winograd_conv3x3_transformed_scratch_bytes(tile, k.c, k.o));
+    lwit_test::TestArena arena(
+        lwit::winograd_conv3x3_transformed_scratch_bytes(tile, k.c, k.o, k.h, k.w, k.batch));
     lwit_test::AllocationCounter counter;
     st = lwit::winograd_conv3x3_transformed(tile, d.s, k.batch, d.in.data(), u.data(), d.ep,
                                             out.data(), arena.arena, ex);
@@ -270,8 +271,9 @@ TEST_CASE("winograd scratch: the stated bytes suffice at any alignment, one byte
                                              lwit::serial_executor()).ok());
     for (int with_weights = 0; with_weights < 2; ++with_weights) {
       CAPTURE(with_weights);
-      const std::size_t bytes = with_weights ? lwit::winograd_conv3x3_scratch_bytes(tile, k.c, k.o)
-                                             : lwit::winograd_conv3x3_transformed_scratch_bytes(tile, k.c, k.o);
+      const std::size_t bytes =
+          with_weights ? lwit::winograd_conv3x3_scratch_bytes(tile, k.c, k.o, k.h, k.w)
+                       : lwit::winograd_conv3x3_transformed_scratch_bytes(tile, k.c, k.o, k.h, k.w);
       std::vector<unsigned char> storage(bytes + 128);
       // Offset 1 past a 64-byte boundary: the worst alignment pad (63 bytes).
       unsigned char* aligned = storage.data() + (64 - reinterpret_cast<std::uintptr_t>(storage.data()) % 64) % 64;
@@ -305,7 +307,7 @@ TEST_CASE("winograd_conv3x3 rejects what it does not compute") {
   const Case k{4, 6, 6, 4, 1, false, false, false};
   const Data d = make(k);
   std::vector<float> out(d.image_out);
-  lwit_test::TestArena arena(lwit::winograd_conv3x3_scratch_bytes(4, k.c, k.o));
+  lwit_test::TestArena arena(lwit::winograd_conv3x3_scratch_bytes(4, k.c, k.o, k.h, k.w));
   lwit::Executor& ex = lwit::serial_executor();
   const Conv2dShape bad[] = {lwit::conv_shape(4, 6, 6, 4, 3, 2, 1), lwit::conv_shape(4, 6, 6, 4, 3, 1, 0),
                              lwit::conv_shape(4, 6, 6, 4, 3, 1, 1, 2), lwit::conv_shape(4, 6, 6, 4, 1, 1, 0)};

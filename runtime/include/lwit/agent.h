@@ -40,13 +40,13 @@ namespace lwit {
 // detections, mask and policy records, the center view's detection context) and the
 // largest scratch of one step with the views detected one after another: the detector over
 // one view, or the center view's kept pyramid + the policy or the mask head.
-constexpr std::size_t kAgentWorkspaceBytes = 48u << 20;  // 48 MiB
+constexpr std::size_t kAgentWorkspaceBytes = 56u << 20;  // 56 MiB
 // kAgentConcurrentWorkspaceBytes: the same plus a second detector arena, so that with an
 // executor of 2 or more threads the four side views are detected two at a time (each on
 // one thread with its own arena), then the center view with all threads. Detection is
 // intra-op parallel too, but scales less than whole views do. Results are bit-identical
 // to the minimum layout and to any thread count. With less, views run one at a time.
-constexpr std::size_t kAgentConcurrentWorkspaceBytes = 88u << 20;  // 88 MiB
+constexpr std::size_t kAgentConcurrentWorkspaceBytes = 104u << 20;  // 104 MiB
 
 struct AgentStepResult {
   bool done = false;          // the episode finished in this step: no robot action
