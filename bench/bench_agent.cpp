@@ -16,6 +16,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <initializer_list>
 #include <memory>
 #include <string>
 #include <vector>
@@ -70,6 +71,15 @@ struct Setup {
     if (s.ok()) s = serial_agent->init(file.data(), file.size(), minimum.data, minimum.size, options);
     if (!s.ok()) die(s.message);
     if (!agent->concurrent_views() || serial_agent->concurrent_views()) die("unexpected workspace layouts");
+    // One warm-up step per agent on 2 threads, so that every workspace page the
+    // benchmarks use is resident before the first timed step.
+    lwit::ThreadPool pool(2);
+    for (lwit::Agent* a : {agent.get(), serial_agent.get()}) {
+      lwit::AgentStepResult r;
+      s = a->begin_episode(episode.goal.c_str(), instructions.data(), static_cast<int>(instructions.size()), pool);
+      if (s.ok()) s = a->step(views, pool, &r);
+      if (!s.ok()) die(s.message);
+    }
     std::fprintf(stderr, "bench_agent: %s frame %s; workspace %zu B (concurrent views) and %zu B (minimum)\n",
                  dir.c_str(), index ? index : "3", concurrent.size, minimum.size);
   }

@@ -42,17 +42,18 @@ from lwit.fixtures.detector_reference import Recorder, run_view  # noqa: E402
 
 
 def ours(build, threads, runs, episode, frame):
-    """{benchmark: (median real ms, median CPU ms of the main thread, mask, timesteps)}."""
+    """{benchmark: (median real ms, median CPU ms of the main thread, mask, timesteps, best real ms)}."""
     env = dict(os.environ, LWIT_BENCH_EPISODE=episode, LWIT_BENCH_FRAME=str(frame))
     cmd = [str(build / "bin" / "bench_agent"), f"--benchmark_filter=BM_AgentStep(SerialViews)?/threads:{threads}/",
-           f"--benchmark_repetitions={runs}", "--benchmark_format=json", "--benchmark_min_time=0.01"]
+           f"--benchmark_repetitions={runs}", "--benchmark_format=json", "--benchmark_min_time=0.01",
+           "--benchmark_enable_random_interleaving=true"]
     out = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True).stdout
     times = {}
     for b in json.loads(out)["benchmarks"]:
         if b.get("run_type") == "iteration":
             times.setdefault(b["run_name"].split("/")[0], []).append(b)
     return {k: (statistics.median(b["real_time"] for b in v), statistics.median(b["cpu_time"] for b in v),
-                int(v[0]["mask"]), int(v[0]["timesteps"])) for k, v in times.items()}
+                int(v[0]["mask"]), int(v[0]["timesteps"]), min(b["real_time"] for b in v)) for k, v in times.items()}
 
 
 def read_png(path):
@@ -96,14 +97,15 @@ class TorchAgent:
 
 
 def torch_times(agent, images, runs):
-    """Medians of (detector ms, policy ms, step ms, step CPU ms of the process) and the records."""
+    """Medians of (detector ms, policy ms, step ms, step CPU ms of the process), the best step
+    ms and the records."""
     agent.step(images)  # warm-up
     rows = []
     for _ in range(runs):
         c = time.process_time()
         det, pol, records = agent.step(images)
         rows.append((det, pol, det + pol, (time.process_time() - c) * 1e3))
-    return [statistics.median(r[i] for r in rows) for i in range(4)], records
+    return [statistics.median(r[i] for r in rows) for i in range(4)] + [min(r[2] for r in rows)], records
 
 
 def main():
@@ -118,7 +120,7 @@ def main():
         print(f"one agent step: {args.episode} frame {args.frame}, 5 views + policy + the selected object's mask;"
               f" median of {args.runs}; real time (CPU time in brackets)")
         print(f"{'thr':>3} | {'lwit step':>16} {'lwit serial views':>18} | {'torch step':>16} {'(5 views':>8}"
-              f" {'+ policy)':>9} | {'ratio':>5}")
+              f" {'+ policy)':>9} | {'ratio':>5} | best of runs: lwit, serial views, torch, ratio")
         for threads in args.threads:  # one child per thread count, OpenBLAS bound to it
             env = dict(os.environ, LWIT_COMPARE_CHILD="1", OPENBLAS_NUM_THREADS=str(threads),
                        OMP_NUM_THREADS=str(threads))
@@ -127,7 +129,8 @@ def main():
             subprocess.run(cmd, env=env, check=True)
         print("lwit step: BM_AgentStep (lwit-run's workspace: side views two at a time on >= 2 threads);"
               " lwit serial views: the minimum workspace, views one at a time (the agent before);"
-              " ratio: lwit step / torch step real time (< 1: lwit faster)")
+              " ratio: lwit step / torch step real time (< 1: lwit faster); best: the fastest repetition"
+              " (the least disturbed on a loaded machine)")
         return
     threads = args.threads[0]
     torch.set_num_threads(threads)
@@ -150,7 +153,8 @@ def main():
     def cell(real, cpu):
         return f"{real:6.0f} ({cpu:5.0f}) ms"
     print(f"{threads:>3} | {cell(step[0], step[1])} {cell(serial[0], serial[1]):>18} | {cell(t[2], t[3])}"
-          f" {t[0]:8.0f} {t[1]:9.1f} | {step[0] / t[2]:5.2f}", flush=True)
+          f" {t[0]:8.0f} {t[1]:9.1f} | {step[0] / t[2]:5.2f} | {step[4]:6.0f} {serial[4]:6.0f} {t[4]:6.0f} ms"
+          f" {step[4] / t[4]:5.2f}", flush=True)
 
 
 if __name__ == "__main__":
