@@ -37,6 +37,9 @@ lwit_add_doctest(test_heads_stages SOURCES test_heads_stages.cpp LIBS lwit_io LA
                  FIXTURES "detector_ref;model_ref")
 lwit_add_doctest(test_detector_full SOURCES test_detector_full.cpp LIBS lwit_io lwit_threads LABELS detector
                  FIXTURES "detector_ref;model_ref")
-# h5: the batched mask head (all_masks) vs mask_for, and its batched conv vs the naive one.
+# h5: the batched mask head (all_masks) and its batched conv vs the naive one; all_masks
+# after detect() on every view vs torchvision (parity: not in the sanitizer run).
 lwit_add_doctest(test_mask_batch SOURCES test_mask_batch.cpp LIBS lwit_io lwit_threads LABELS detector
                  FIXTURES "detector_ref;model_ref")
+lwit_add_doctest(test_mask_batch_views SOURCES test_mask_batch_views.cpp LIBS lwit_io lwit_threads
+                 LABELS "detector;parity" FIXTURES "detector_ref;model_ref")

@@ -2,8 +2,8 @@
 //  - conv2d_batched equals reference::conv2d image by image, exactly, on odd shapes, both
 //    input layouts, every GEMM body, 1/2/3 threads and reversed work order;
 //  - the batched head (Winograd F(2,3) convs: not mask_for()'s summation order) agrees with
-//    torchvision with test_heads_stages' and test_detector_full's tolerances: on
-//    torchvision's detections (mask logits, pasted masks) and after detect() on every view;
+//    torchvision with test_heads_stages' tolerances on torchvision's detections (mask
+//    logits, pasted masks); test_mask_batch_views: after detect() on every view;
 //  - all_masks() is bit-identical on 1, 2, 3 threads and whatever else its batch holds,
 //    within kAllMasksArenaBytes, with no heap allocation.
 #include <doctest/doctest.h>
@@ -194,64 +194,6 @@ TEST_CASE("batched mask head on torchvision's detections matches its mask logits
   CHECK(checked > 0);
 }
 
-// As test_detector_full (same matching and mask criterion), with all_masks() for the masks.
-TEST_CASE("detect + all_masks on every fixture view agrees with torchvision's masks") {
-  heads_test::BoundModel& m = heads_test::bound_model();
-  heads_test::Workspace ws(lwit::kDetectorArenaBytes);
-  heads_test::Workspace masks_ws(lwit::kAllMasksArenaBytes);  // exactly the stated bound
-  lwit::ThreadPool pool(2);
-  double worst_mask = 1.0;
-  int detections = 0;
-  std::size_t most_used = 0;
-  std::vector<float> got(std::size_t(lwit::kN) * lwit::kH * lwit::kW);
-  for (const heads_test::FixtureView& v : heads_test::fixture_views()) {
-    INFO(v.name);
-    lwit_io::NpyArray frame = heads_test::load(v.dir + "frame.npy");
-    lwit::Arena arena = ws.arena();
-    lwit::ViewDetections d;
-    lwit::DetectorContext c;
-    REQUIRE(lwit::detect(m.weights, frame.u8(), arena, pool, &d, &c).ok());
-    lwit::Arena masks_arena = masks_ws.arena();
-    lwit::Status st;
-    int64_t allocations = 0;
-    {
-      lwit_test::AllocationCounter counter;
-      st = lwit::all_masks(m.weights, c, masks_arena, pool, got.data(), nullptr);
-      allocations = counter.count();
-    }
-    REQUIRE_MESSAGE(st.ok(), st.message);
-    CHECK(allocations == 0);
-    CHECK(masks_arena.used() == 0);
-    CHECK(masks_arena.high_water() <= lwit::kAllMasksArenaBytes);
-    most_used = std::max(most_used, masks_arena.high_water());
-    const std::vector<float> boxes = heads_test::load_f32(v.dir + "boxes.npy");
-    const std::vector<float> scores = heads_test::load_f32(v.dir + "scores.npy");
-    const std::vector<float> masks = heads_test::load_f32(v.dir + "masks.npy");
-    const std::vector<int64_t> labels = heads_test::load_int(v.dir + "labels.npy");
-    REQUIRE(d.count == int(scores.size()));
-    std::vector<bool> used(d.count, false);
-    for (int i = 0; i < d.count; ++i) {
-      INFO("detection " << i);
-      int j = -1;
-      for (int k0 = 0; k0 < d.count && j < 0; ++k0) {
-        const int k = k0 == 0 ? i : (k0 <= i ? k0 - 1 : k0);  // i first, then the others
-        if (used[k] || d.labels[k] != labels[i]) continue;
-        if (k != i && std::fabs(double(scores[k]) - scores[i]) > 1e-4) continue;
-        if (heads_test::box_iou(d.boxes[k], &boxes[4 * i]) >= 0.99) j = k;
-      }
-      REQUIRE_MESSAGE(j >= 0, "no detection with label " << labels[i] << " and IoU >= 0.99");
-      used[j] = true;
-      const double iou = binary_iou(&got[std::size_t(j) * lwit::kH * lwit::kW], &masks[std::size_t(i) * lwit::kH * lwit::kW],
-                                    std::size_t(lwit::kH) * lwit::kW);
-      CHECK(iou >= 0.98);
-      worst_mask = std::min(worst_mask, iou);
-      ++detections;
-    }
-  }
-  MESSAGE(detections << " detections: worst mask IoU " << worst_mask << "; all_masks arena: at most " << most_used
-                     << " of " << lwit::kAllMasksArenaBytes << " bytes");
-}
-
 TEST_CASE("all_masks is bit-identical on 1, 2 and 3 threads and whatever the batch holds") {
   heads_test::BoundModel& m = heads_test::bound_model();
   const heads_test::FixtureView* full = nullptr;
@@ -279,8 +221,19 @@ TEST_CASE("all_masks is bit-identical on 1, 2 and 3 threads and whatever the bat
     std::vector<float> got(want.size(), -1.0f);
     std::vector<uint8_t> binary(want.size(), 7), binary_only(want.size(), 7);
     lwit::Arena a = masks_ws.arena();
-    REQUIRE(lwit::all_masks(m.weights, c, a, *ex, got.data(), binary.data()).ok());
-    REQUIRE(lwit::all_masks(m.weights, c, a, *ex, nullptr, binary_only.data()).ok());
+    lwit::Status st, st_binary;
+    int64_t allocations = 0;
+    {
+      lwit_test::AllocationCounter counter;
+      st = lwit::all_masks(m.weights, c, a, *ex, got.data(), binary.data());
+      st_binary = lwit::all_masks(m.weights, c, a, *ex, nullptr, binary_only.data());
+      allocations = counter.count();
+    }
+    REQUIRE_MESSAGE(st.ok(), st.message);
+    REQUIRE_MESSAGE(st_binary.ok(), st_binary.message);
+    if (ex != &split) CHECK(allocations == 0);  // (split starts std::threads: they allocate)
+    CHECK(a.used() == 0);
+    CHECK(a.high_water() <= lwit::kAllMasksArenaBytes);
     CHECK(std::memcmp(got.data(), want.data(), want.size() * sizeof(float)) == 0);
     bool binary_ok = true;
     for (std::size_t k = 0; k < want.size(); ++k)
