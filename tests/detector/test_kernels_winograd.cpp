@@ -122,10 +122,11 @@ std::vector<float> run_wino(int tile, const Case& k, const Data& d, lwit::Execut
 
 // Per-element bound of |winograd - reference::conv2d| for one image (see the top comment).
 std::vector<double> error_bound(int m, const Case& k, const Data& d, const float* in,
-                                const float* res) {
+                                const float* res, std::vector<double>* direct_sums) {
   const int a = m + 2, h = k.h, w = k.w;
   const int ty = (h + m - 1) / m, tx = (w + m - 1) / m;
   std::vector<double> bound(d.image_out, 0.0);
+  direct_sums->assign(d.image_out, 0.0);
   std::vector<double> u(std::size_t(k.o) * k.c * a * a), v(std::size_t(k.c) * a * a);
   for (int o = 0; o < k.o; ++o)
     for (int c = 0; c < k.c; ++c)
@@ -178,6 +179,7 @@ std::vector<double> error_bound(int m, const Case& k, const Data& d, const float
             const double extra = (d.ep.bias ? std::fabs(d.bias[o]) : 0.0) +
                                  (d.ep.residual ? std::fabs(double(res[at_out])) : 0.0);
             bound[at_out] = g_wino * (s + extra) + g_ref * (direct + extra);
+            (*direct_sums)[at_out] = direct + extra;
           }
       }
     }
@@ -185,14 +187,15 @@ std::vector<double> error_bound(int m, const Case& k, const Data& d, const float
 }
 
 void check_against_reference(int m, const Case& k, const Data& d, const std::vector<float>& out) {
-  double err2 = 0, ref2 = 0, bound2 = 0, worst_ratio = 0;
+  double err2 = 0, ref2 = 0, bound2 = 0, worst_ratio = 0, worst_scaled = 0;
   for (int b = 0; b < k.batch; ++b) {
     lwit::Conv2dEpilogue ep = d.ep;
     if (ep.residual) ep.residual = d.res.data() + b * d.image_out;
     std::vector<float> ref(d.image_out);
     lwit::reference::conv2d(d.s, d.in.data() + b * d.image_in, d.w.data(), ep, ref.data());
-    const std::vector<double> bound =
-        error_bound(m, k, d, d.in.data() + b * d.image_in, d.res.data() + b * d.image_out);
+    std::vector<double> direct;
+    const std::vector<double> bound = error_bound(m, k, d, d.in.data() + b * d.image_in,
+                                                  d.res.data() + b * d.image_out, &direct);
     for (std::size_t i = 0; i < d.image_out; ++i) {
       const double e = std::fabs(double(out[b * d.image_out + i]) - ref[i]);
       if (!(e <= bound[i])) {
@@ -203,6 +206,7 @@ void check_against_reference(int m, const Case& k, const Data& d, const std::vec
       ref2 += double(ref[i]) * ref[i];
       bound2 += bound[i] * bound[i];
       if (bound[i] > 0) worst_ratio = std::fmax(worst_ratio, e / bound[i]);
+      if (direct[i] > 0) worst_scaled = std::fmax(worst_scaled, e / direct[i]);
     }
   }
   const double rel = ref2 > 0 ? std::sqrt(err2 / ref2) : std::sqrt(err2);
@@ -210,7 +214,7 @@ void check_against_reference(int m, const Case& k, const Data& d, const std::vec
   CHECK(rel <= rel_bound);
   MESSAGE("F(" << m << ",3) C" << k.c << " " << k.h << "x" << k.w << " O" << k.o << " batch "
                << k.batch << ": rel L2 " << rel << " (bound " << rel_bound
-               << "), max |err|/bound " << worst_ratio);
+               << "), max |err|/bound " << worst_ratio << ", max |err|/sum|w||x| " << worst_scaled);
 }
 
 std::vector<lwit::kernels::Isa> available_bodies() {
