@@ -13,11 +13,11 @@ constexpr std::size_t kMaskDecoderScratchBytes =
     (5 * kN * kD + kN * kN + kMaskGuide + kD + kN) * sizeof(float) + 9 * kAlignment;
 
 // p_mask[0..n) for the n >= 1 detections whose features are the columns of x_t (feature-
-// major: kD rows, ld floats apart; see ProjectedViews). Every intermediate is feature-major
-// too, so that each linear layer is one weight-major product W . X (the weight streamed,
-// the few detections packed). Returns false when the arena is too small.
+// major: kD rows, ld floats apart; see ProjectedViews). The four linear layers run as two
+// folded products (tables: PolicyTables, mask_decoder_tables()), each one weight-major
+// gemm T . X (the d x d table streamed, the few detections packed), with the intermediates
+// feature-major too. Returns false when the arena is too small.
 // Takes kMaskDecoderScratchBytes + gemm_scratch_bytes() from the arena.
-// With the folded products of tables (PolicyTables, mask_decoder_tables()).
 bool mask_decoder(const PolicyWeights& w, const PolicyTables& tables, const float* x_t, int ld,
                   int n, const float* s, const float* q_a, const float* q_o, float* p_mask,
                   Arena& scratch, Executor& executor);

@@ -8,6 +8,8 @@ set_tests_properties(fixtures_policy PROPERTIES FIXTURES_SETUP policy_ref LABELS
 lwit_add_pytest(test_reference_policy ${CMAKE_CURRENT_SOURCE_DIR}/test_reference_policy.py)
 
 lwit_add_doctest(test_policy_kernels SOURCES test_policy_kernels.cpp LABELS unit LIBS lwit_threads)
+lwit_add_doctest(test_policy_mask_decoder SOURCES test_policy_mask_decoder.cpp LABELS unit
+  LIBS lwit_threads)
 lwit_add_doctest(test_policy_language SOURCES test_policy_language.cpp policy_fixture.cpp
   LABELS policy FIXTURES policy_ref LIBS lwit_io)
 lwit_add_doctest(test_policy_episode SOURCES test_policy_episode.cpp policy_fixture.cpp
