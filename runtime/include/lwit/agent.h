@@ -46,6 +46,7 @@ constexpr std::size_t kAgentWorkspaceBytes = 56u << 20;  // 56 MiB
 // one thread with its own arena), then the center view with all threads. Detection is
 // intra-op parallel too, but scales less than whole views do. Results are bit-identical
 // to the minimum layout and to any thread count. With less, views run one at a time.
+// Two lanes whatever the thread count (a third thread helps the center view only).
 constexpr std::size_t kAgentConcurrentWorkspaceBytes = 104u << 20;  // 104 MiB
 
 struct AgentStepResult {
@@ -68,8 +69,9 @@ struct AgentStepResult {
 
 struct AgentState;  // the agent's kept state, inside the workspace (runtime/agent/)
 
-// An Agent object holds the policy's episode state (about 100 KB: keep it static or on the
-// heap of the application, not on a small stack) and pointers into the model and workspace.
+// An Agent object holds the policy (its episode state and tables computed at bind: a few
+// MB, sizeof(lwit::Agent); keep it static or on the heap of the application, not on a
+// stack) and pointers into the model and workspace.
 class Agent {
  public:
   Agent() = default;
