@@ -7,7 +7,9 @@
 
 Needs the fixtures (ctest -R fixtures_policy in that build dir) and bench_policy built.
 Prints per episode start and per policy timestep (a step = projecting the frame's detections
-+ the timesteps it runs) the milliseconds of both and the ratio torch / C++.
++ the timesteps it runs) the milliseconds of both and the ratio torch / C++; at 1 thread also
+the timestep in CPU time (steadier on a shared machine). Bind OpenBLAS to the thread count:
+OPENBLAS_NUM_THREADS=N bench/compare_policy_torch.py --threads N.
 """
 import argparse
 import json
@@ -40,19 +42,22 @@ def load_episode(d):
 
 
 def time_torch(model, vocab, goal, instructions, frames, repetitions):
-    begin, per_timestep = [], []
+    """Medians in ms: episode start, per timestep, per timestep in CPU time of the process."""
+    begin, per_timestep, cpu_per_timestep = [], [], []
     for _ in range(repetitions):
         t0 = time.perf_counter()
         ep = rp.ReferenceEpisode(model, vocab, goal, instructions)
         begin.append(time.perf_counter() - t0)
-        steps, t0 = 0, time.perf_counter()
+        steps, t0, c0 = 0, time.perf_counter(), time.process_time()
         for frame in frames:
             records, done = ep.step(frame)
             steps += len(records)
             if done:
                 break
         per_timestep.append((time.perf_counter() - t0) / steps)
-    return statistics.median(begin) * 1e3, statistics.median(per_timestep) * 1e3
+        cpu_per_timestep.append((time.process_time() - c0) / steps)
+    return (statistics.median(begin) * 1e3, statistics.median(per_timestep) * 1e3,
+            statistics.median(cpu_per_timestep) * 1e3)
 
 
 def time_cpp(binary, threads, repetitions):
@@ -71,7 +76,9 @@ def time_cpp(binary, threads, repetitions):
     # real_time is per iteration (one step); timesteps / iterations is the timesteps per step.
     step = median_ms("BM_PolicyStep", lambda b: b["real_time"] * scale[b["time_unit"]]
                      * b["iterations"] / b["timesteps"])
-    return begin, step
+    cpu_step = median_ms("BM_PolicyStep", lambda b: b["cpu_time"] * scale[b["time_unit"]]
+                         * b["iterations"] / b["timesteps"])
+    return begin, step, cpu_step
 
 
 def main():
@@ -95,13 +102,17 @@ def main():
     model.eval()
     goal, instructions, frames = load_episode(fixtures / "episodes" / "full")
 
-    cpp_begin, cpp_step = time_cpp(binary, args.threads, args.repetitions)
-    torch_begin, torch_step = time_torch(model, vocab, goal, instructions, frames, args.repetitions)
+    cpp_begin, cpp_step, cpp_cpu = time_cpp(binary, args.threads, args.repetitions)
+    torch_begin, torch_step, torch_cpu = time_torch(model, vocab, goal, instructions, frames,
+                                                    args.repetitions)
     print(f"policy, {args.threads} thread(s), median of {args.repetitions}, 'full' episode "
           f"(K=5 views x 32 detections, {len(instructions)} instructions)")
     print(f"{'':24}{'C++ ms':>10}{'torch ms':>10}{'torch/C++':>11}")
     print(f"{'episode start':24}{cpp_begin:10.3f}{torch_begin:10.3f}{torch_begin / cpp_begin:11.2f}")
     print(f"{'per policy timestep':24}{cpp_step:10.3f}{torch_step:10.3f}{torch_step / cpp_step:11.2f}")
+    if args.threads == 1:
+        # CPU time: steadier than wall time on a shared machine (one thread on both sides).
+        print(f"{'  same, CPU time':24}{cpp_cpu:10.3f}{torch_cpu:10.3f}{torch_cpu / cpp_cpu:11.2f}")
 
 
 if __name__ == "__main__":
