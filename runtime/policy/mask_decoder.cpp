@@ -43,8 +43,10 @@ bool mask_decoder(const PolicyWeights& w, const PolicyTables& tables, const floa
   // Through gemm (its scratch is taken after ours, and reserved by the caller); none of
   // these can fail on these sizes.
   GemmEpilogue none;
-  gemm(kD, n, kD, &tables.mdec_query_key[0][0], kD, x_t, ld, false, keys, n, none, scratch, executor);
-  // weights[i][j] = softmax_j((x_i . keys_j + key_bias_j) / sqrt(d)) = softmax_j(q_i . k_j / sqrt(d)).
+  gemm(kD, n, kD, &tables.mdec_query_key[0][0], kD, x_t, ld, false, keys, n, none, scratch,
+       executor);
+  // weights[i][j] = softmax_j((x_i . keys_j + key_bias_j) / sqrt(d))
+  //              = softmax_j(q_i . k_j / sqrt(d)).
   for (int c = 0; c < kD; ++c) {
     const float* xc = x_t + static_cast<int64_t>(c) * ld;
     for (int i = 0; i < n; ++i) x_rows[i * kD + c] = xc[i];
@@ -64,7 +66,8 @@ bool mask_decoder(const PolicyWeights& w, const PolicyTables& tables, const floa
   fc.bias = tables.mdec_fc_bias;
   fc.bias_axis = BiasAxis::kPerRow;
   fc.relu = true;
-  gemm(kD, n, kD, &tables.mdec_fc_value[0][0], kD, attended, n, false, x_hat, n, fc, scratch, executor);
+  gemm(kD, n, kD, &tables.mdec_fc_value[0][0], kD, attended, n, false, x_hat, n, fc, scratch,
+       executor);
   for (int c = 0; c < kD; ++c) {
     const float* xc = x_t + static_cast<int64_t>(c) * ld;
     float* out = x_hat + c * n;

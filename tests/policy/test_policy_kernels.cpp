@@ -72,27 +72,27 @@ TEST_CASE("gemv, gemv_t and linear_rows match the naive versions on every body a
     // Every gemv body this build and CPU have (plain first), each on every executor: the
     // same bits as the plain body on one thread.
     for (Isa isa : {Isa::kPlain, Isa::kAvx2, Isa::kAvx512, Isa::kNeon}) {
-    if (!lwit::kernels::set_isa(isa)) continue;
-    CAPTURE(lwit::gemv_body_name());
-    for (lwit::Executor* ex : executors) {
-      std::vector<float> y(rows), y_acc(rows, 0.5f), y_t(cols), y_rows(std::size_t(n) * rows);
-      lwit::gemv(rows, cols, W.data(), ldw, x.data(), bias.data(), y.data(), false, *ex);
-      lwit::gemv(rows, cols, W.data(), ldw, x.data(), nullptr, y_acc.data(), true, *ex);
-      lwit::gemv_t(rows, cols, W.data(), ldw, xt.data(), y_t.data(), *ex);
-      lwit::linear_rows(n, rows, cols, X.data(), ldx, W.data(), ldw, bias.data(), true, y_rows.data(),
-                        rows, *ex);
-      check_near(y.data(), want.data(), rows, 1e-5f);
-      check_near(y_acc.data(), want_acc.data(), rows, 1e-5f);
-      check_near(y_t.data(), want_t.data(), cols, 1e-5f);
-      check_near(y_rows.data(), want_rows.data(), y_rows.size(), 1e-5f);
-      if (first.empty()) {
-        first = y, first_t = y_t, first_rows = y_rows;
-      } else {
-        CHECK(std::memcmp(first.data(), y.data(), rows * sizeof(float)) == 0);
-        CHECK(std::memcmp(first_t.data(), y_t.data(), cols * sizeof(float)) == 0);
-        CHECK(std::memcmp(first_rows.data(), y_rows.data(), y_rows.size() * sizeof(float)) == 0);
+      if (!lwit::kernels::set_isa(isa)) continue;
+      CAPTURE(lwit::gemv_body_name());
+      for (lwit::Executor* ex : executors) {
+        std::vector<float> y(rows), y_acc(rows, 0.5f), y_t(cols), y_rows(std::size_t(n) * rows);
+        lwit::gemv(rows, cols, W.data(), ldw, x.data(), bias.data(), y.data(), false, *ex);
+        lwit::gemv(rows, cols, W.data(), ldw, x.data(), nullptr, y_acc.data(), true, *ex);
+        lwit::gemv_t(rows, cols, W.data(), ldw, xt.data(), y_t.data(), *ex);
+        lwit::linear_rows(n, rows, cols, X.data(), ldx, W.data(), ldw, bias.data(), true,
+                          y_rows.data(), rows, *ex);
+        check_near(y.data(), want.data(), rows, 1e-5f);
+        check_near(y_acc.data(), want_acc.data(), rows, 1e-5f);
+        check_near(y_t.data(), want_t.data(), cols, 1e-5f);
+        check_near(y_rows.data(), want_rows.data(), y_rows.size(), 1e-5f);
+        if (first.empty()) {
+          first = y, first_t = y_t, first_rows = y_rows;
+        } else {
+          CHECK(std::memcmp(first.data(), y.data(), rows * sizeof(float)) == 0);
+          CHECK(std::memcmp(first_t.data(), y_t.data(), cols * sizeof(float)) == 0);
+          CHECK(std::memcmp(first_rows.data(), y_rows.data(), y_rows.size() * sizeof(float)) == 0);
+        }
       }
-    }
     }
   }
   lwit::kernels::set_isa(lwit::kernels::best_isa());

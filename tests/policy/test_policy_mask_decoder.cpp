@@ -52,7 +52,11 @@ std::vector<double> naive_mask(const Layer& q, const Layer& k, const Layer& v, c
                                const std::vector<std::vector<double>>& rows) {
   const int n = static_cast<int>(rows.size());
   std::vector<std::vector<double>> Q, K, V;
-  for (const auto& x : rows) Q.push_back(linear(q, x)), K.push_back(linear(k, x)), V.push_back(linear(v, x));
+  for (const auto& x : rows) {
+    Q.push_back(linear(q, x));
+    K.push_back(linear(k, x));
+    V.push_back(linear(v, x));
+  }
   std::vector<double> p(n);
   std::vector<double> u(kD, 0.0);  // W_m^T g
   for (int r = 0; r < lwit::kMaskGuide; ++r) {

@@ -66,7 +66,8 @@ void rows(const float* W, int64_t ldw, const float* x, int cols, const float* bi
   }
 }
 
-void columns(const float* W, int64_t ldw, const float* x, int rows, float* y, int c0, int c1) {
+void columns(const float* W, int64_t ldw, const float* x, int rows, float* y, int c0,
+             int c1) {
   for (int c = c0; c < c1; ++c) y[c] = 0.0f;
   for (int r = 0; r < rows; ++r) {
     const float* w = W + r * ldw;

@@ -32,7 +32,9 @@ void dots(const float* const* w, const float* x, int cols, float* out) {
   int i = 0;
   for (; i + kLanes <= cols; i += kLanes) {
     const __m512 xv = _mm512_loadu_ps(x + i);
-    for (int q = 0; q < R; ++q) acc[q] = _mm512_add_ps(acc[q], _mm512_mul_ps(_mm512_loadu_ps(w[q] + i), xv));
+    for (int q = 0; q < R; ++q) {
+      acc[q] = _mm512_add_ps(acc[q], _mm512_mul_ps(_mm512_loadu_ps(w[q] + i), xv));
+    }
   }
   for (int q = 0; q < R; ++q) {
     float tail = 0.0f;
@@ -62,7 +64,8 @@ void rows(const float* W, int64_t ldw, const float* x, int cols, const float* bi
   }
 }
 
-void columns(const float* W, int64_t ldw, const float* x, int rows, float* y, int c0, int c1) {
+void columns(const float* W, int64_t ldw, const float* x, int rows, float* y, int c0,
+             int c1) {
   for (int c = c0; c < c1; ++c) y[c] = 0.0f;
   for (int r = 0; r < rows; ++r) {
     const float* w = W + r * ldw;
