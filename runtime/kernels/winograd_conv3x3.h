@@ -9,15 +9,16 @@
 // Per tile and channel, V = B^T d B; per filter, U = G g G^T (alpha x alpha each); then
 // for each of the alpha^2 transform points xi one GEMM  M[xi] = U[xi] (O x C) . V[xi]
 // (C x tiles) on the project's gemm (gemm_prepacked_b: V is written straight into the
-// panels the GEMM bodies read, so nothing is copied; every ISA body); then y = A^T M A per tile, + bias,
-// + residual, ReLU. m = 2 (F(2,3): 16 GEMMs, 2.25x fewer multiplies than direct) or
+// panels the GEMM bodies read, so nothing is copied; every ISA body); then y = A^T M A per
+// tile, + bias, + residual, ReLU. m = 2 (F(2,3): 16 GEMMs, 2.25x fewer multiplies than direct) or
 // m = 4 (F(4,3): 36 GEMMs, 4x fewer; larger rounding error: see the tests).
 //
 // Numerics: not those of conv2d (the sum is reassociated through the transforms), but
 // deterministic: every output is computed by the same operations in the same order
-// whatever the executor, thread count or GEMM body (the transforms are plain C++ shared
-// by all bodies, the GEMMs are bit-identical across bodies), so results are bit-identical
-// for any thread count and body.
+// whatever the executor, thread count or GEMM body (the transforms are plain C++, compiled
+// once more per x86 body's vector width with FMA contraction off, so every copy rounds
+// alike; the GEMMs are bit-identical across bodies), so results are bit-identical for any
+// thread count and body.
 //
 // Tiles are processed at most kWinogradBlockTiles at a time, so the scratch is bounded
 // (winograd_*_scratch_bytes(), exact: the worst case over the arena's alignment; at most
@@ -45,8 +46,8 @@ constexpr int kWinogradBlockTiles = 64;
 constexpr int winograd_points(int tile) { return (tile + 2) * (tile + 2); }
 
 // Tiles per block for `batch` images of h x w: the tiles split into equal blocks of at most
-// kWinogradBlockTiles, each rounded up to whole GEMM panels (so a small image takes a small
-// block, and the last block of a large one is not a sliver).
+// kWinogradBlockTiles, each rounded up to whole GEMM panels (so a small image takes a
+// small block).
 constexpr int winograd_block_tiles(int tile, int h, int w, int batch) {
   const long total = long((h + tile - 1) / tile) * ((w + tile - 1) / tile) * batch;
   const long blocks = (total + kWinogradBlockTiles - 1) / kWinogradBlockTiles;
@@ -59,7 +60,7 @@ constexpr std::size_t rounded(std::size_t bytes) {
   return (bytes + kAlignment - 1) / kAlignment * kAlignment;
 }
 // Floats between the planes of consecutive transform points beyond their size: the planes
-// are otherwise a power of two apart (256 x 128 floats, ...), and the transforms, which
+// are otherwise a power of two apart (for power-of-two channel counts), and the transforms, which
 // touch every point of a tile at once, would map them all to one cache set.
 constexpr std::size_t kPointPad = 16;
 constexpr std::size_t weight_point_floats(int in_c, int out_c) {
