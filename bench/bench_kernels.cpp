@@ -3,10 +3,12 @@
 // Counter "GFLOPs" = 2 * MACs per second, where for the Winograd conv the MACs are those
 // of the direct convolution (out_c * H * W * in_c * 9): an effective rate, comparable with
 // conv2d's and able to exceed the FMA peak. "pct_peak" = GFLOPs / (threads * the measured
-// one-core FMA peak of the active body) * 100.
+// one-core FMA peak of the active body) * 100 (Google Benchmark prints it with a "/s": it
+// is computed as a rate). The GFLOPs are wall-clock: on a loaded machine both drop.
 #include <benchmark/benchmark.h>
 
-#include <chrono>
+#include <time.h>
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -129,14 +131,21 @@ double fma_flops(long iters) {
   }
 }
 
-// One core's FMA peak of the active body in GFLOP/s, measured once (best of 5 x ~20 ms).
+// One core's FMA peak of the active body in GFLOP/s, measured once (best of 5 x ~20 ms)
+// on the thread's CPU time, so that other processes on a loaded machine do not lower it.
+double thread_seconds() {
+  timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
 double fma_peak_gflops() {
   static const double peak = [] {
     double best = 0;
     for (int rep = 0; rep < 5; ++rep) {
-      const auto t0 = std::chrono::steady_clock::now();
+      const double t0 = thread_seconds();
       const double flops = fma_flops(2000000);
-      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double s = thread_seconds() - t0;
       if (flops / s > best) best = flops / s;
     }
     return best / 1e9;
