@@ -31,8 +31,12 @@ Status check_operands(int M, int N, int K, const float* A, int lda, float* C, in
 // element sums its K terms in order), `pack` (when given) fills the block's panels, then
 // the body runs every (row block, panel group) item. p.packed / p.panel_stride locate the
 // block's first panel: set here for the scratch block, by `locate` for a prepacked B.
+// panel_major orders the items panel group first: a prepacked B block is read from memory,
+// not freshly packed into L2, so each thread keeps only its own panel groups there (with one
+// thread, row-major order thrashed L2 on fc6: 216 -> 181 ms). Packed blocks keep row order.
 template <typename Pack, typename Locate>
-void run_blocks(GemmBlock& p, Executor& executor, const Pack& pack, const Locate& locate) {
+void run_blocks(GemmBlock& p, Executor& executor, bool panel_major, const Pack& pack,
+                const Locate& locate) {
   const GemmBody& body = active_gemm_body();
   const int row_blocks = (p.M + body.mr - 1) / body.mr;
   for (p.n0 = 0; p.n0 < p.N; p.n0 += kGemmNc) {
@@ -45,8 +49,8 @@ void run_blocks(GemmBlock& p, Executor& executor, const Pack& pack, const Locate
       pack(p, panels);
       parallel_for(executor, int64_t(row_blocks) * groups, 1, [&](int64_t begin, int64_t end) {
         for (int64_t item = begin; item < end; ++item) {
-          const int i0 = int(item / groups) * body.mr;
-          const int first = int(item % groups) * kPanelsPerItem;
+          const int i0 = int(panel_major ? item % row_blocks : item / groups) * body.mr;
+          const int first = int(panel_major ? item / row_blocks : item % groups) * kPanelsPerItem;
           const int last = first + kPanelsPerItem < panels ? first + kPanelsPerItem : panels;
           body.run(p, i0, first, last);
         }
@@ -71,7 +75,7 @@ Status gemm_packed(int M, int N, int K, const float* A, int lda, const PackB& pa
   }
   GemmBlock p{M, N, K, A, lda, C, ldc, &epilogue, packed, 0, 0, 0, 0, 0};
   run_blocks(
-      p, executor,
+      p, executor, /*panel_major=*/false,
       [&](const GemmBlock& b, int panels) {
         parallel_for(executor, panels, 1, [&](int64_t begin, int64_t end) {
           for (int64_t q = begin; q < end; ++q) {
@@ -95,7 +99,7 @@ Status gemm_prepacked(int M, int N, int K, const float* A, int lda, const float*
   }
   GemmBlock p{M, N, K, A, lda, C, ldc, &epilogue, packed_b, 0, 0, 0, 0, long(K) * kNr};
   run_blocks(
-      p, executor, [](const GemmBlock&, int) {},
+      p, executor, /*panel_major=*/true, [](const GemmBlock&, int) {},
       [&](GemmBlock& b) { b.packed = packed_b + (long(b.n0 / kNr) * K + b.k0) * kNr; });
   return Status::Ok();
 }
