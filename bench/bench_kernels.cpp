@@ -307,6 +307,7 @@ void conv3x3_winograd_args(benchmark::internal::Benchmark* b) {
     LWIT_CONV3X3_SHAPES(X)
 #undef X
     b->Args({256, 80, 256, tile, 1, 1, 1});  // weights transformed once (RPN levels)
+    b->Args({256, 80, 256, tile, 2, 1, 1});
     b->Args({256, 14, 256, tile, 1, 1, 1});  // mask head conv, one RoI
     b->Args({256, 14, 256, tile, 1, 1, 8});  // mask head conv, 8 RoIs per call
     b->Args({256, 14, 256, tile, 2, 1, 8});

@@ -68,7 +68,7 @@ constexpr std::size_t kFpnGroupFloats = std::size_t(kFpnChannels) * kMaskBatch *
 constexpr std::size_t kWinogradWeightFloats = winograd_weight_floats(kMaskWinogradTile, kFpnChannels, kFpnChannels);
 // A worker's scratch: its Winograd blocks, or a GEMM's packed block and one RoI-tap's logits.
 constexpr std::size_t kSliceScratch =
-    (buffer(kHw) + max2(winograd_conv3x3_transformed_scratch_bytes(kMaskWinogradTile, kFpnChannels, kFpnChannels),
+    (buffer(kHw) + max2(winograd_conv3x3_any_transformed_scratch_bytes(kMaskWinogradTile, kFpnChannels, kFpnChannels, 1),
                         conv2d_batched_scratch_bytes()) +
      kAlignment - 1) / kAlignment * kAlignment;
 // The transposed deconvolution weights [4 taps][256 out][256 in], one conv's Winograd

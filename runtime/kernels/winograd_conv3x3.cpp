@@ -290,6 +290,61 @@ void transform_weights(int in_c, int out_c, const float* weight, float* u, Execu
   parallel_for(ex, out_c, 1, [&](int64_t begin, int64_t end) { st.weights(job, begin, end); });
 }
 
+// M[xi] = U[xi] . V[xi] for the points [begin, end) of a block, each GEMM split over `ex`.
+template <int M>
+Status point_gemms(const Problem& p, const float* u, int begin, int end, Executor& ex) {
+  const Conv2dShape& s = p.s;
+  const long v_stride = long(block_point_floats(s.in_c, p.block));
+  const long m_stride = long(block_point_floats(s.out_c, p.block));
+  const GemmEpilogue none;
+  for (int xi = begin; xi < end; ++xi) {
+    const Status st = gemm_prepacked_b(s.out_c, p.tiles, s.in_c, u + xi * long(weight_point_floats(s.in_c, s.out_c)),
+                                       s.in_c, p.v + xi * v_stride, p.m + xi * m_stride, p.block, none, ex);
+    if (!st.ok()) return st;
+  }
+  return Status::Ok();
+}
+
+// One block (p.t0, p.tiles, p.real_tiles set): input transform, the alpha^2 point GEMMs,
+// output transform, each split over `ex` (the GEMMs by points when it has threads: one
+// barrier, not alpha^2).
+template <int M>
+Status run_block(const Problem& p, const Stages<M>& stage, const float* u, Executor& ex) {
+  constexpr int P = Transforms<M>::kAlpha * Transforms<M>::kAlpha;
+  parallel_for(ex, p.s.in_c, 1, [&](int64_t begin, int64_t end) { stage.input(p, begin, end); });
+  Status st;
+  if (ex.threads() < 2) {
+    st = point_gemms<M>(p, u, 0, P, ex);
+  } else {
+    // A static chunk of points per thread (at most kMaxChunks: 16 or 36 GEMMs are not
+    // worth more), each chunk's status kept apart.
+    constexpr int kMaxChunks = 8;
+    Status chunk_status[kMaxChunks];
+    const int chunks = ex.threads() < kMaxChunks ? ex.threads() : kMaxChunks;
+    parallel_for(ex, chunks, 1, [&](int64_t begin, int64_t end) {
+      for (int64_t c = begin; c < end; ++c)
+        chunk_status[c] = point_gemms<M>(p, u, int(c * P / chunks), int((c + 1) * P / chunks), serial_executor());
+    });
+    for (int c = 0; c < chunks && st.ok(); ++c) st = chunk_status[c];
+  }
+  if (!st.ok()) return st;
+  parallel_for(ex, p.s.out_c, 1, [&](int64_t begin, int64_t end) { stage.output(p, begin, end); });
+  return Status::Ok();
+}
+
+// Blocks b = first, first + step, ... of the `total` tiles, in p's scratch.
+template <int M>
+Status run_blocks(Problem p, int total, int first, int step, const Stages<M>& stage, const float* u,
+                  Executor& ex) {
+  for (p.t0 = first * p.block; p.t0 < total; p.t0 += step * p.block) {
+    p.real_tiles = total - p.t0 < p.block ? total - p.t0 : p.block;
+    p.tiles = (p.real_tiles + kGemmPanel - 1) / kGemmPanel * kGemmPanel;
+    const Status st = run_block<M>(p, stage, u, ex);
+    if (!st.ok()) return st;
+  }
+  return Status::Ok();
+}
+
 template <int M>
 Status run(const Conv2dShape& s, int batch, const float* input, const float* u,
            const Conv2dEpilogue& ep, float* output, Arena& scratch, Executor& ex) {
@@ -303,29 +358,36 @@ Status run(const Conv2dShape& s, int batch, const float* input, const float* u,
   p.epilogue = &ep;
   p.output = output;
   p.block = winograd_block_tiles(M, s.in_h, s.in_w, batch);
-  const long v_stride = long(block_point_floats(s.in_c, p.block));
-  const long m_stride = long(block_point_floats(s.out_c, p.block));
-  p.v = static_cast<float*>(scratch.alloc_bytes(winograd_detail::rounded(sizeof(float) * P * v_stride)));
-  p.m = static_cast<float*>(scratch.alloc_bytes(winograd_detail::rounded(sizeof(float) * P * m_stride)));
-  if (!p.v || !p.m) {
-    scratch.release(mark);
-    return Status::Error(StatusCode::kWorkspaceTooSmall, "winograd_conv3x3: needs %zu scratch bytes",
-                         winograd_conv3x3_transformed_scratch_bytes(M, s.in_c, s.out_c, s.in_h, s.in_w, batch));
+  const int lanes = winograd_lanes(winograd_blocks(M, s.in_h, s.in_w, batch), ex.threads());
+  const std::size_t v_bytes = winograd_detail::rounded(sizeof(float) * P * block_point_floats(s.in_c, p.block));
+  const std::size_t m_bytes = winograd_detail::rounded(sizeof(float) * P * block_point_floats(s.out_c, p.block));
+  Problem lane[kWinogradLanes];
+  for (int l = 0; l < lanes; ++l) {
+    lane[l] = p;
+    lane[l].v = static_cast<float*>(scratch.alloc_bytes(v_bytes));
+    lane[l].m = static_cast<float*>(scratch.alloc_bytes(m_bytes));
+    if (!lane[l].v || !lane[l].m) {
+      scratch.release(mark);
+      return Status::Error(StatusCode::kWorkspaceTooSmall,
+                           "winograd_conv3x3: needs %zu scratch bytes (%d lanes)",
+                           winograd_conv3x3_transformed_scratch_bytes(M, s.in_c, s.out_c, s.in_h, s.in_w,
+                                                                      batch, ex.threads()),
+                           lanes);
+    }
   }
   const int total = p.grid.count() * batch;
   const Stages<M> stage = stages<M>();
-  const GemmEpilogue none;
   Status st;
-  for (p.t0 = 0; p.t0 < total && st.ok(); p.t0 += p.block) {
-    p.real_tiles = total - p.t0 < p.block ? total - p.t0 : p.block;
-    p.tiles = (p.real_tiles + kGemmPanel - 1) / kGemmPanel * kGemmPanel;
-    parallel_for(ex, s.in_c, 1, [&](int64_t begin, int64_t end) { stage.input(p, begin, end); });
-    for (int xi = 0; xi < P && st.ok(); ++xi) {
-      st = gemm_prepacked_b(s.out_c, p.tiles, s.in_c, u + xi * long(weight_point_floats(s.in_c, s.out_c)),
-                            s.in_c, p.v + xi * v_stride, p.m + xi * m_stride, p.block, none, ex);
-    }
-    if (!st.ok()) break;
-    parallel_for(ex, s.out_c, 1, [&](int64_t begin, int64_t end) { stage.output(p, begin, end); });
+  if (lanes == 1) {
+    st = run_blocks<M>(lane[0], total, 0, 1, stage, u, ex);
+  } else {
+    // Lane l: blocks l, l + lanes, ... on this thread alone.
+    Status lane_status[kWinogradLanes];
+    parallel_for(ex, lanes, 1, [&](int64_t begin, int64_t end) {
+      for (int64_t l = begin; l < end; ++l)
+        lane_status[l] = run_blocks<M>(lane[l], total, int(l), lanes, stage, u, serial_executor());
+    });
+    for (int l = 0; l < lanes && st.ok(); ++l) st = lane_status[l];
   }
   scratch.release(mark);
   return st;
@@ -388,7 +450,8 @@ Status winograd_conv3x3(int tile, const Conv2dShape& s, const float* input, cons
       winograd_detail::rounded(sizeof(float) * winograd_weight_floats(tile, s.in_c, s.out_c))));
   if (!u) {
     return Status::Error(StatusCode::kWorkspaceTooSmall, "winograd_conv3x3: needs %zu scratch bytes",
-                         winograd_conv3x3_scratch_bytes(tile, s.in_c, s.out_c, s.in_h, s.in_w));
+                         winograd_conv3x3_scratch_bytes(tile, s.in_c, s.out_c, s.in_h, s.in_w,
+                                                        executor.threads()));
   }
   Status st = winograd_transform_weights(tile, s.in_c, s.out_c, weight, u, executor);
   if (st.ok()) {

@@ -24,6 +24,14 @@
 // (winograd_*_scratch_bytes(), exact: the worst case over the arena's alignment; at most
 // the value for a large image). No scratch for the GEMMs. Never allocates on the heap,
 // never throws.
+//
+// Threads: with an executor of >= 2 threads and >= 2 blocks, up to kWinogradLanes lanes
+// each take whole blocks (block b to lane b % lanes: fixed, whatever the timing) through
+// the input transform, every point's GEMM and the output transform on the serial
+// executor, from the lane's own scratch: one parallel_for per conv instead of 2 + alpha^2
+// barriers per block. The blocks are the same for any thread count, and a block's values
+// do not depend on who computes it, so results stay bit-identical. Otherwise (1 thread,
+// one block) each stage of a block is split over the executor.
 #pragma once
 
 #include <cstddef>
@@ -42,6 +50,8 @@ constexpr int kWinogradTileF2 = 2;
 constexpr int kWinogradTileF4 = 4;
 // Most tiles per block of the transform-domain GEMMs.
 constexpr int kWinogradBlockTiles = 64;
+// Most lanes (threads taking whole blocks, each with its own block scratch).
+constexpr int kWinogradLanes = 2;
 
 constexpr int winograd_points(int tile) { return (tile + 2) * (tile + 2); }
 
@@ -53,6 +63,18 @@ constexpr int winograd_block_tiles(int tile, int h, int w, int batch) {
   const long blocks = (total + kWinogradBlockTiles - 1) / kWinogradBlockTiles;
   const long per_block = blocks > 0 ? (total + blocks - 1) / blocks : 1;
   return int((per_block + kGemmPanel - 1) / kGemmPanel * kGemmPanel);
+}
+
+// Blocks of winograd_block_tiles() tiles covering the tiles of `batch` images of h x w.
+constexpr int winograd_blocks(int tile, int h, int w, int batch) {
+  const long total = long((h + tile - 1) / tile) * ((w + tile - 1) / tile) * batch;
+  const long per_block = winograd_block_tiles(tile, h, w, batch);
+  return int((total + per_block - 1) / per_block);
+}
+
+// Lanes a conv of `blocks` blocks runs in on an executor of `threads` threads.
+constexpr int winograd_lanes(int blocks, int threads) {
+  return threads < 2 || blocks < 2 ? 1 : blocks < kWinogradLanes ? blocks : kWinogradLanes;
 }
 
 namespace winograd_detail {
@@ -90,31 +112,39 @@ constexpr std::size_t winograd_weight_floats(int tile, int in_c, int out_c) {
 Status winograd_transform_weights(int tile, int in_c, int out_c, const float* weight,
                                   float* transformed, Executor& executor);
 
-// Scratch bytes of winograd_conv3x3_transformed() for `batch` images of in_h x in_w.
+// Scratch bytes of winograd_conv3x3_transformed() for `batch` images of in_h x in_w on an
+// executor of at most `threads` threads: one block's transform-domain input and output per
+// lane.
 constexpr std::size_t winograd_conv3x3_transformed_scratch_bytes(int tile, int in_c, int out_c,
-                                                                 int in_h, int in_w, int batch = 1) {
+                                                                 int in_h, int in_w, int batch = 1,
+                                                                 int threads = kWinogradLanes) {
   return (kAlignment - 1) +
-         winograd_detail::block_bytes(tile, in_c, out_c, winograd_block_tiles(tile, in_h, in_w, batch));
+         std::size_t(winograd_lanes(winograd_blocks(tile, in_h, in_w, batch), threads)) *
+             winograd_detail::block_bytes(tile, in_c, out_c, winograd_block_tiles(tile, in_h, in_w, batch));
 }
 
-// The same for any image size and batch (the most a block takes).
+// The same for any image size and batch (the most a block takes, per lane).
+constexpr std::size_t winograd_conv3x3_any_transformed_scratch_bytes(int tile, int in_c, int out_c,
+                                                                     int threads = kWinogradLanes) {
+  return (kAlignment - 1) + std::size_t(winograd_lanes(kWinogradLanes, threads)) *
+                                winograd_detail::block_bytes(tile, in_c, out_c, kWinogradBlockTiles);
+}
 constexpr std::size_t winograd_conv3x3_transformed_scratch_bytes(int tile, int in_c, int out_c) {
-  return (kAlignment - 1) + winograd_detail::block_bytes(tile, in_c, out_c, kWinogradBlockTiles);
+  return winograd_conv3x3_any_transformed_scratch_bytes(tile, in_c, out_c);
 }
 
-// Scratch bytes of winograd_conv3x3() (transformed weights + the above) for an in_h x in_w image.
+// Scratch bytes of winograd_conv3x3() (transformed weights + the above) for an in_h x in_w
+// image on an executor of at most `threads` threads.
 constexpr std::size_t winograd_conv3x3_scratch_bytes(int tile, int in_c, int out_c, int in_h,
-                                                     int in_w) {
-  return (kAlignment - 1) +
-         winograd_detail::rounded(sizeof(float) * winograd_weight_floats(tile, in_c, out_c)) +
-         winograd_detail::block_bytes(tile, in_c, out_c, winograd_block_tiles(tile, in_h, in_w, 1));
+                                                     int in_w, int threads = kWinogradLanes) {
+  return winograd_detail::rounded(sizeof(float) * winograd_weight_floats(tile, in_c, out_c)) +
+         winograd_conv3x3_transformed_scratch_bytes(tile, in_c, out_c, in_h, in_w, 1, threads);
 }
 
 // The same for any image size.
 constexpr std::size_t winograd_conv3x3_scratch_bytes(int tile, int in_c, int out_c) {
-  return (kAlignment - 1) +
-         winograd_detail::rounded(sizeof(float) * winograd_weight_floats(tile, in_c, out_c)) +
-         winograd_detail::block_bytes(tile, in_c, out_c, kWinogradBlockTiles);
+  return winograd_detail::rounded(sizeof(float) * winograd_weight_floats(tile, in_c, out_c)) +
+         winograd_conv3x3_any_transformed_scratch_bytes(tile, in_c, out_c);
 }
 
 // With weights already transformed (winograd_transform_weights): `batch` images of the same

@@ -1,6 +1,7 @@
 // winograd_conv3x3 (F(2,3) and F(4,3)) against reference::conv2d on odd shapes, within a
-// tolerance from fp32 error analysis; bit-identical for every GEMM body and 1/2/3 threads;
-// the stated scratch bytes are exact.
+// tolerance from fp32 error analysis; bit-identical for every GEMM body and 1/2/3 threads
+// (several blocks: the lanes of >= 2 threads); the stated scratch bytes are exact, per
+// thread count.
 //
 // Error bound (first order in u = 2^-24, the standard model fl(a op b) = (a op b)(1 + e),
 // |e| <= u): every output is y = A^T [ sum_c (G g_c G^T) . (B^T d_c B) ] A + bias + res.
@@ -266,40 +267,57 @@ TEST_CASE("winograd_conv3x3 is within the fp32 error bound of the naive conv, on
 }
 
 TEST_CASE("winograd scratch: the stated bytes suffice at any alignment, one byte less fails") {
-  const Case k{19, 11, 9, 13, 1, true, false, true};
-  const Data d = make(k);
-  for (int tile : {2, 4}) {
-    CAPTURE(tile);
-    std::vector<float> u(lwit::winograd_weight_floats(tile, k.c, k.o));
-    REQUIRE(lwit::winograd_transform_weights(tile, k.c, k.o, d.w.data(), u.data(),
-                                             lwit::serial_executor()).ok());
-    for (int with_weights = 0; with_weights < 2; ++with_weights) {
-      CAPTURE(with_weights);
-      const std::size_t bytes =
-          with_weights ? lwit::winograd_conv3x3_scratch_bytes(tile, k.c, k.o, k.h, k.w)
-                       : lwit::winograd_conv3x3_transformed_scratch_bytes(tile, k.c, k.o, k.h, k.w);
-      std::vector<unsigned char> storage(bytes + 128);
-      // Offset 1 past a 64-byte boundary: the worst alignment pad (63 bytes).
-      unsigned char* aligned = storage.data() + (64 - reinterpret_cast<std::uintptr_t>(storage.data()) % 64) % 64;
-      for (int offset : {0, 1, 17, 63}) {
-        for (int less = 0; less < 2; ++less) {
-          if (less && offset != 1) continue;
-          CAPTURE(offset);
-          CAPTURE(less);
-          lwit::Arena arena(aligned + offset, bytes - less);
-          std::vector<float> out(d.image_out, 0.0f);
-          const lwit::Status st =
-              with_weights
-                  ? lwit::winograd_conv3x3(tile, d.s, d.in.data(), d.w.data(), d.ep, out.data(), arena,
-                                           lwit::serial_executor())
-                  : lwit::winograd_conv3x3_transformed(tile, d.s, 1, d.in.data(), u.data(), d.ep,
-                                                       out.data(), arena, lwit::serial_executor());
-          if (less) {
-            CHECK(st.code == lwit::StatusCode::kWorkspaceTooSmall);
-          } else {
-            CHECK_MESSAGE(st.ok(), st.message);
-            CHECK(arena.used() == 0);  // everything released
-            CHECK(arena.high_water() <= bytes);
+  // One block (one lane whatever the executor), and several blocks (a lane per thread, up
+  // to kWinogradLanes, on an executor of >= 2 threads; one lane on the serial executor).
+  const Case cases[] = {{19, 11, 9, 13, 1, true, false, true}, {6, 45, 37, 5, 1, true, true, true}};
+  lwit_test::ThreadedExecutor two(2);
+  for (const Case& k : cases) {
+    const Data d = make(k);
+    for (int tile : {2, 4}) {
+      CAPTURE(k.h);
+      CAPTURE(tile);
+      std::vector<float> u(lwit::winograd_weight_floats(tile, k.c, k.o));
+      REQUIRE(lwit::winograd_transform_weights(tile, k.c, k.o, d.w.data(), u.data(),
+                                               lwit::serial_executor()).ok());
+      const int blocks = lwit::winograd_blocks(tile, k.h, k.w, 1);
+      CHECK(lwit::winograd_lanes(blocks, 2) == (blocks > 1 ? 2 : 1));
+      CHECK(lwit::winograd_lanes(blocks, 1) == 1);
+      for (int threads : {1, 2}) {
+        CAPTURE(threads);
+        lwit::Executor& ex = threads == 1 ? lwit::serial_executor() : static_cast<lwit::Executor&>(two);
+        for (int with_weights = 0; with_weights < 2; ++with_weights) {
+          CAPTURE(with_weights);
+          const std::size_t bytes =
+              with_weights ? lwit::winograd_conv3x3_scratch_bytes(tile, k.c, k.o, k.h, k.w, threads)
+                           : lwit::winograd_conv3x3_transformed_scratch_bytes(tile, k.c, k.o, k.h, k.w, 1,
+                                                                              threads);
+          // The any-size bound covers this size.
+          CHECK(bytes <= (with_weights ? lwit::winograd_conv3x3_scratch_bytes(tile, k.c, k.o)
+                                       : lwit::winograd_conv3x3_transformed_scratch_bytes(tile, k.c, k.o)));
+          std::vector<unsigned char> storage(bytes + 128);
+          // Offset 1 past a 64-byte boundary: the worst alignment pad (63 bytes).
+          unsigned char* aligned =
+              storage.data() + (64 - reinterpret_cast<std::uintptr_t>(storage.data()) % 64) % 64;
+          for (int offset : {0, 1, 17, 63}) {
+            for (int less = 0; less < 2; ++less) {
+              if (less && offset != 1) continue;
+              CAPTURE(offset);
+              CAPTURE(less);
+              lwit::Arena arena(aligned + offset, bytes - less);
+              std::vector<float> out(d.image_out, 0.0f);
+              const lwit::Status st =
+                  with_weights
+                      ? lwit::winograd_conv3x3(tile, d.s, d.in.data(), d.w.data(), d.ep, out.data(), arena, ex)
+                      : lwit::winograd_conv3x3_transformed(tile, d.s, 1, d.in.data(), u.data(), d.ep,
+                                                           out.data(), arena, ex);
+              if (less) {
+                CHECK(st.code == lwit::StatusCode::kWorkspaceTooSmall);
+              } else {
+                CHECK_MESSAGE(st.ok(), st.message);
+                CHECK(arena.used() == 0);  // everything released
+                CHECK(arena.high_water() <= bytes);
+              }
+            }
           }
         }
       }
