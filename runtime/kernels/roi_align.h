@@ -36,8 +36,8 @@ void roi_align(const RoiAlignShape& shape, const float* feature, const float box
 
 // The same (bit-identical output, same [channels, pooled_h, pooled_w] layout) from a
 // channels-last copy of the map, feature_hwc [height, width, channels]: each sample then
-// reads four contiguous channel vectors, which vectorises. channels <= kRoiAlignMaxChannels.
-constexpr int kRoiAlignMaxChannels = 256;
+// reads four contiguous channel vectors, which vectorises (64 channels per pass; copies for
+// AVX2 and AVX-512 chosen by kernels::active_isa(), all bit-identical to the plain one).
 void roi_align_hwc(const RoiAlignShape& shape, const float* feature_hwc, const float box[4],
                    RoiAlignSample* samples, float* out);
 

@@ -14,6 +14,7 @@
 
 #include "alloc_counter.h"
 #include "core/arena.h"
+#include "kernels/dispatch.h"
 #include "kernels/nms.h"
 #include "kernels/reference/nms.h"
 #include "kernels/reference/roi_align.h"
@@ -93,39 +94,56 @@ std::vector<int64_t> naive_nms(const std::vector<Box4>& boxes, const std::vector
 
 TEST_CASE("roi_align (CHW and channels-last bodies) equals the naive reference bit for bit") {
   std::mt19937 rng(7);
-  const int channels = 5;
-  for (int level = 0; level < 4; ++level) {
-    const int size = 80 >> level;
-    const std::vector<float> feature = random_vector(rng, std::size_t(channels) * size * size);
-    for (int pooled : {7, 14}) {
-      for (bool aligned : {false, true}) {
-        for (int ratio : {1, 2, 3}) {
-          lwit::RoiAlignShape s;
-          s.channels = channels;
-          s.height = s.width = size;
-          s.pooled_h = s.pooled_w = pooled;
-          s.sampling_ratio = ratio;
-          s.spatial_scale = 1.0f / float(4 << level);
-          s.aligned = aligned;
-          std::vector<lwit::RoiAlignSample> samples(s.samples());
-          for (const auto& box : test_boxes(rng, 300.0f)) {
-            std::vector<float> fast(std::size_t(channels) * pooled * pooled, -1.0f);
-            std::vector<float> naive(fast.size(), -2.0f);
-            {
-              lwit_test::AllocationCounter counter;
-              lwit::roi_align(s, feature.data(), box.data(), samples.data(), fast.data());
-              CHECK(counter.count() == 0);
+  // 5: the channels-last body's one-channel remainder only; 133: two 64-channel passes and
+  // a remainder. Every compiled copy of the channels-last body (plain, AVX2, AVX-512).
+  const lwit::kernels::Isa initial = lwit::kernels::active_isa();
+  for (int channels : {5, 133}) {
+    for (int level = 0; level < 4; ++level) {
+      const int size = 80 >> level;
+      const std::vector<float> feature = random_vector(rng, std::size_t(channels) * size * size);
+      std::vector<float> hwc(feature.size());
+      for (int c = 0; c < channels; ++c)
+        for (int p = 0; p < size * size; ++p) hwc[std::size_t(p) * channels + c] = feature[std::size_t(c) * size * size + p];
+      for (int pooled : {7, 14}) {
+        for (bool aligned : {false, true}) {
+          for (int ratio : {1, 2, 3}) {
+            if (channels > 5 && ratio == 3) continue;  // keeps the test fast; 5 covers it
+            lwit::RoiAlignShape s;
+            s.channels = channels;
+            s.height = s.width = size;
+            s.pooled_h = s.pooled_w = pooled;
+            s.sampling_ratio = ratio;
+            s.spatial_scale = 1.0f / float(4 << level);
+            s.aligned = aligned;
+            std::vector<lwit::RoiAlignSample> samples(s.samples());
+            for (const auto& box : test_boxes(rng, 300.0f)) {
+              std::vector<float> fast(std::size_t(channels) * pooled * pooled, -1.0f);
+              std::vector<float> naive(fast.size(), -2.0f);
+              {
+                lwit_test::AllocationCounter counter;
+                lwit::roi_align(s, feature.data(), box.data(), samples.data(), fast.data());
+                CHECK(counter.count() == 0);
+              }
+              lwit::reference::roi_align(s, feature.data(), box.data(), naive.data());
+              INFO("channels " << channels << " level " << level << " pooled " << pooled << " aligned "
+                               << aligned << " ratio " << ratio << " box " << box[0] << "," << box[1]
+                               << "," << box[2] << "," << box[3]);
+              CHECK(std::memcmp(fast.data(), naive.data(), fast.size() * sizeof(float)) == 0);
+              // The channels-last bodies on a transposed copy of the map.
+              for (lwit::kernels::Isa isa : {lwit::kernels::Isa::kPlain, lwit::kernels::Isa::kAvx2,
+                                             lwit::kernels::Isa::kAvx512, lwit::kernels::Isa::kNeon}) {
+                if (!lwit::kernels::set_isa(isa)) continue;
+                std::vector<float> from_hwc(fast.size(), -3.0f);
+                {
+                  lwit_test::AllocationCounter counter;
+                  lwit::roi_align_hwc(s, hwc.data(), box.data(), samples.data(), from_hwc.data());
+                  CHECK(counter.count() == 0);
+                }
+                INFO("body " << lwit::kernels::isa_name(isa));
+                CHECK(std::memcmp(from_hwc.data(), naive.data(), fast.size() * sizeof(float)) == 0);
+              }
+              lwit::kernels::set_isa(initial);
             }
-            lwit::reference::roi_align(s, feature.data(), box.data(), naive.data());
-            // The channels-last body on a transposed copy of the map.
-            std::vector<float> hwc(feature.size()), from_hwc(fast.size(), -3.0f);
-            for (int c = 0; c < channels; ++c)
-              for (int p = 0; p < size * size; ++p) hwc[std::size_t(p) * channels + c] = feature[std::size_t(c) * size * size + p];
-            lwit::roi_align_hwc(s, hwc.data(), box.data(), samples.data(), from_hwc.data());
-            CHECK(std::memcmp(from_hwc.data(), naive.data(), fast.size() * sizeof(float)) == 0);
-            INFO("level " << level << " pooled " << pooled << " aligned " << aligned << " box " << box[0]
-                          << "," << box[1] << "," << box[2] << "," << box[3]);
-            CHECK(std::memcmp(fast.data(), naive.data(), fast.size() * sizeof(float)) == 0);
           }
         }
       }
