@@ -38,6 +38,7 @@ struct Fixture {
   std::vector<const char*> instruction_ptrs;
   std::vector<std::unique_ptr<lwit::ViewDetections[]>> frames;
   std::vector<uint8_t> workspace = std::vector<uint8_t>(lwit::kPolicyWorkspaceBytes);
+  std::vector<uint8_t> tables = std::vector<uint8_t>(lwit::kPolicyTablesBytes);
 };
 
 void load_view(const std::string& prefix, lwit::ViewDetections* v) {
@@ -63,7 +64,7 @@ Fixture& fixture() {
     if (!f->file.open(kDir + "/policy.lwt", &error)) die(error + " (run ctest -R fixtures_policy)");
     lwit::Status st = f->model.open(f->file.data(), f->file.size());
     if (!st.ok()) die(st.message);
-    st = f->policy.bind(f->model);
+    st = f->policy.bind(f->model, f->tables.data(), f->tables.size());
     if (!st.ok()) die(st.message);
     const std::string dir = kDir + "/episodes/full";
     lwit_io::JsonValue ep;

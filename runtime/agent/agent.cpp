@@ -1,7 +1,8 @@
 // The agent: one robot step = the detector over the K views, then the policy loop, then
 // the selected center detection's mask. All memory is the caller's workspace:
 //
-//   [AgentState (kept)] [scratch: side views' detection | center context + policy / mask]
+//   [AgentState, policy tables (kept)] [scratch: side views' detection | center context +
+//                                       policy / mask]
 //
 // With kAgentConcurrentWorkspaceBytes and an executor of >= 2 threads, the side views'
 // scratch is agent_plan::kLanes detector arenas side by side, one per concurrent lane.
@@ -21,6 +22,10 @@ static_assert(kAgentWorkspaceBytes >= agent_plan::kRequired,
 static_assert(kAgentConcurrentWorkspaceBytes >= agent_plan::kRequiredConcurrent,
               "lwit/agent.h: kAgentConcurrentWorkspaceBytes is smaller than two detector arenas + "
               "the agent's state need (agent_plan::kRequiredConcurrent): raise it");
+
+// All the memory is the workspace: the Agent object is the policy's episode state and a
+// few pointers (the tables live in the workspace's kept part).
+static_assert(sizeof(Agent) <= 256 * 1024, "lwit::Agent grew past 256 KB: keep big things in the workspace");
 
 namespace {
 
@@ -89,11 +94,11 @@ Status Agent::init(const void* model, std::size_t model_bytes, void* workspace,
   if (contents & kDetectorBit) {
     LWIT_RETURN_IF_ERROR(bind_detector(model_, &state->detector));
   }
-  LWIT_RETURN_IF_ERROR(policy_.bind(model_));
+  LWIT_RETURN_IF_ERROR(policy_.bind(model_, base + agent_plan::kState, agent_plan::kTables));
   has_detector_ = (contents & kDetectorBit) != 0;
   concurrent_views_ = workspace_bytes >= kAgentConcurrentWorkspaceBytes;
   state_ = state;
-  scratch_ = base + agent_plan::kState;
+  scratch_ = base + agent_plan::kKept;
   scratch_bytes_ = workspace_bytes - static_cast<std::size_t>(scratch_ - static_cast<uint8_t*>(workspace));
   high_water_ = static_cast<std::size_t>(scratch_ - static_cast<uint8_t*>(workspace));
   return Status::Ok();

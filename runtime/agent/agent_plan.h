@@ -10,7 +10,8 @@
 
 namespace lwit {
 
-// Kept in the workspace for the agent's lifetime (carved at init).
+// Kept in the workspace for the agent's lifetime (carved at init), followed by the
+// policy's tables (kTables).
 struct AgentState {
   DetectorWeights detector;          // pointers into the weight file
   DetectorContext center;            // the center view's detections, for its mask
@@ -24,6 +25,9 @@ constexpr std::size_t align_up(std::size_t n) { return (n + kAlignment - 1) / kA
 constexpr std::size_t max2(std::size_t a, std::size_t b) { return a > b ? a : b; }
 
 constexpr std::size_t kState = align_up(sizeof(AgentState));
+// The policy's bind-time tables, kept after the state (Policy::bind aligns them inside).
+constexpr std::size_t kTables = align_up(kPolicyTablesBytes);
+constexpr std::size_t kKept = kState + kTables;
 // One step with frames: the four side views are detected and released one at a time; the
 // center view is detected last and its context (image + pyramid) kept while the policy
 // runs and then while its selected detection's mask is made.
@@ -31,7 +35,7 @@ constexpr std::size_t kStepScratch =
     max2(kDetectorArenaBytes,
          kDetectorContextBytes + kAlignment + max2(kPolicyWorkspaceBytes, kMaskForArenaBytes));
 // + kAlignment: the workspace may start anywhere.
-constexpr std::size_t kRequired = kAlignment + kState + kStepScratch;
+constexpr std::size_t kRequired = kAlignment + kKept + kStepScratch;
 
 // Concurrent views (an executor of >= 2 threads): the four side views are detected in
 // kLanes lanes at once, lane i in its own arena of kLaneBytes at scratch + i * kLaneBytes
@@ -39,7 +43,7 @@ constexpr std::size_t kRequired = kAlignment + kState + kStepScratch;
 constexpr int kLanes = 2;
 constexpr std::size_t kLaneBytes = align_up(kDetectorArenaBytes);
 constexpr std::size_t kConcurrentStepScratch = max2(kLanes * kLaneBytes, kStepScratch);
-constexpr std::size_t kRequiredConcurrent = kAlignment + kState + kConcurrentStepScratch;
+constexpr std::size_t kRequiredConcurrent = kAlignment + kKept + kConcurrentStepScratch;
 }  // namespace agent_plan
 
 }  // namespace lwit

@@ -173,7 +173,7 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
       hier_attention_keys(weights_, s, state_, executor);
       action_decoder_instruction(weights_, s, state_, executor);
     }
-    instruction_decoder_step(weights_, tables_, s, state_, rec.p_instr_action,
+    instruction_decoder_step(weights_, *tables_, s, state_, rec.p_instr_action,
                              rec.p_instr_object, gates, executor);
     substitute_nav(weights_, rec.p_instr_action, rec.p_instr_object, state_.prev_instr_action, q_a, q_o);
     // The stages cannot fail: their scratch was reserved above.
@@ -184,7 +184,7 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
     rec.mask_det = -1;
     rec.p_mask_count = 0;
     if (weights_.action_kinds[rec.action] == ActionKind::kManip && views[kCenter].count > 0) {
-      mask_decoder(weights_, tables_, projected.features_t + projected.first[kCenter],
+      mask_decoder(weights_, *tables_, projected.features_t + projected.first[kCenter],
                    projected.columns, views[kCenter].count, s, q_a, q_o, rec.p_mask, arena,
                    executor);
       rec.p_mask_count = views[kCenter].count;

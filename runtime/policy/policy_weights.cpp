@@ -1,6 +1,8 @@
 // Policy::bind: every SPEC section 3 tensor, found by name and checked for dtype, shape
 // and layout, then kept as a pointer into the mapped file.
+#include <cstdint>
 #include <cstdio>
+#include <new>
 
 #include "lwit/policy.h"
 #include "policy/instruction_decoder.h"
@@ -73,7 +75,14 @@ Status bind_action_kinds(const ModelFile& model, ActionKind* kinds) {
 
 }  // namespace
 
-Status Policy::bind(const ModelFile& model) {
+Status Policy::bind(const ModelFile& model, void* tables_memory, std::size_t tables_bytes) {
+  // The tables memory first: nothing is written before every check has passed.
+  if (!tables_memory) return Status::Error(StatusCode::kInvalidArgument, "policy: the tables memory is null");
+  if (tables_bytes < kPolicyTablesBytes) {
+    return Status::Error(StatusCode::kWorkspaceTooSmall,
+                         "policy: tables memory of %zu bytes is too small (kPolicyTablesBytes = %zu)",
+                         tables_bytes, kPolicyTablesBytes);
+  }
   if (!model.is_open()) return Status::Error(StatusCode::kInvalidArgument, "the model file is not open");
   if ((model.meta().contents & 2u) == 0) {
     return Status::Error(StatusCode::kBadModel, "the model file holds no policy (meta.contents bit 1)");
@@ -124,9 +133,13 @@ Status Policy::bind(const ModelFile& model) {
   model_ = &model;
   weights_ = w;
   // The tables are some tens of ms of gemv on one thread, once per model (bind has no
-  // executor).
-  instruction_decoder_tables(weights_, &tables_, serial_executor());
-  mask_decoder_tables(weights_, &tables_, serial_executor());
+  // executor). Placement new starts their lifetime without writing (PolicyTables is trivial).
+  const std::uintptr_t at = reinterpret_cast<std::uintptr_t>(tables_memory);
+  void* aligned = static_cast<uint8_t*>(tables_memory) + ((kAlignment - at % kAlignment) % kAlignment);
+  PolicyTables* tables = ::new (aligned) PolicyTables;
+  instruction_decoder_tables(weights_, tables, serial_executor());
+  mask_decoder_tables(weights_, tables, serial_executor());
+  tables_ = tables;
   longest_word_ = longest;
   state_ = PolicyEpisodeState();
   return Status::Ok();

@@ -219,3 +219,27 @@ TEST_CASE("workspace sizes: the layout follows the size; too small or null is re
   std::free(small);
   std::free(big);
 }
+
+TEST_CASE("the Agent object is small: the policy's tables are in the workspace, intact after steps") {
+  static_assert(sizeof(lwit::Agent) < 256 * 1024, "the Agent object holds no big tables");
+  MESSAGE("sizeof(lwit::Agent) = ", sizeof(lwit::Agent), ", kPolicyTablesBytes = ", lwit::kPolicyTablesBytes);
+  Fixture fx;
+  const lwit::PolicyTables* tables = fx.agent->policy().tables();
+  REQUIRE(tables != nullptr);
+  const uint8_t* ws = static_cast<const uint8_t*>(fx.workspace.data);
+  const uint8_t* t = reinterpret_cast<const uint8_t*>(tables);
+  CHECK(t >= ws);
+  CHECK(t + sizeof(lwit::PolicyTables) <= ws + lwit::kAgentWorkspaceBytes);
+  // The same tables as a Policy bound on its own (the agent's bind computes them unchanged).
+  lwit::ModelFile model;
+  REQUIRE(model.open(fx.file.data(), fx.file.size()).ok());
+  std::vector<uint8_t> memory(lwit::kPolicyTablesBytes);
+  std::unique_ptr<lwit::Policy> alone(new lwit::Policy());
+  REQUIRE(alone->bind(model, memory.data(), memory.size()).ok());
+  CHECK(std::memcmp(alone->tables(), tables, sizeof(lwit::PolicyTables)) == 0);
+  // Steps use the rest of the workspace as scratch: the tables stay as they were.
+  const LoadedEpisode e = load("full");
+  int64_t allocations = -1;
+  CHECK(!run_episode(*fx.agent, e, lwit::serial_executor(), &allocations).empty());
+  CHECK(std::memcmp(alone->tables(), tables, sizeof(lwit::PolicyTables)) == 0);
+}

@@ -92,4 +92,9 @@ std::vector<uint8_t>& workspace() {
   return ws;
 }
 
+std::vector<uint8_t>& tables_memory() {
+  static std::vector<uint8_t> tables(lwit::kPolicyTablesBytes);
+  return tables;
+}
+
 }  // namespace policy_test

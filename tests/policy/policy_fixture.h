@@ -39,5 +39,8 @@ std::vector<float> floats(const lwit_io::JsonValue& array);
 
 // A policy workspace of exactly kPolicyWorkspaceBytes (shared by a test program).
 std::vector<uint8_t>& workspace();
+// Tables memory of exactly kPolicyTablesBytes for Policy::bind (shared by a test program:
+// one bound Policy at a time).
+std::vector<uint8_t>& tables_memory();
 
 }  // namespace policy_test

@@ -13,6 +13,7 @@
 #include "policy_fixture.h"
 
 using policy_test::Episode;
+using policy_test::tables_memory;
 using policy_test::workspace;
 
 namespace {
@@ -71,7 +72,7 @@ void check_close(const float* got, const std::vector<float>& want, int n, const 
 TEST_CASE("policy matches the PyTorch reference over whole episodes") {
   auto m = policy_test::load_model("policy.lwt");
   lwit::Policy policy;
-  lwit::Status st = policy.bind(m->model);
+  lwit::Status st = policy.bind(m->model, tables_memory().data(), lwit::kPolicyTablesBytes);
   REQUIRE_MESSAGE(st.ok(), st.message);
   for (const char* name : kEpisodes) {
     CAPTURE(name);
@@ -120,7 +121,7 @@ TEST_CASE("policy matches the PyTorch reference over whole episodes") {
 TEST_CASE("policy results are bit-identical for 1 and 2 threads") {
   auto m = policy_test::load_model("policy.lwt");
   lwit::Policy policy;
-  REQUIRE(policy.bind(m->model).ok());
+  REQUIRE(policy.bind(m->model, tables_memory().data(), lwit::kPolicyTablesBytes).ok());
   lwit::ThreadPool pool(2);
   for (const char* name : {"mixed", "full"}) {
     CAPTURE(name);

@@ -1,6 +1,9 @@
 // The policy's episode state and memory: zero heap allocations over whole episodes (1 and 2
 // threads), and errors (bad texts, too many tokens or instructions, bad detection counts,
-// too small a workspace, stepping a finished episode) that leave the state untouched.
+// too small a workspace, stepping a finished episode) that leave the state untouched; bind's
+// tables memory: null or too small refused with nothing changed, any alignment the same bits.
+#include <algorithm>
+#include <cstdint>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -13,13 +16,14 @@
 #include "policy_fixture.h"
 
 using policy_test::Episode;
+using policy_test::tables_memory;
 using policy_test::workspace;
 
 TEST_CASE("whole episodes make no heap allocation") {
   REQUIRE(lwit_test::allocation_counting_works());
   auto m = policy_test::load_model("policy.lwt");
   lwit::Policy policy;
-  REQUIRE(policy.bind(m->model).ok());
+  REQUIRE(policy.bind(m->model, tables_memory().data(), lwit::kPolicyTablesBytes).ok());
   const Episode e = policy_test::load_episode("mixed");
   auto result = std::make_unique<lwit::PolicyStepResult>();
   lwit::ThreadPool pool(2);
@@ -49,7 +53,7 @@ TEST_CASE("whole episodes make no heap allocation") {
 TEST_CASE("errors leave the episode state untouched") {
   auto m = policy_test::load_model("policy.lwt");
   lwit::Policy policy;
-  REQUIRE(policy.bind(m->model).ok());
+  REQUIRE(policy.bind(m->model, tables_memory().data(), lwit::kPolicyTablesBytes).ok());
   const Episode e = policy_test::load_episode("mixed");
   lwit::Executor& ex = lwit::serial_executor();
   uint8_t* ws = workspace().data();
@@ -141,7 +145,7 @@ TEST_CASE("bind refuses missing and mis-shaped tensors by name") {
   lwit::Policy policy;
   {
     auto m = policy_test::load_model("bad_policy_missing.lwt");
-    const lwit::Status st = policy.bind(m->model);
+    const lwit::Status st = policy.bind(m->model, tables_memory().data(), lwit::kPolicyTablesBytes);
     CHECK(!st.ok());
     CHECK_MESSAGE(std::string(st.message).find("policy.enc_goal.weight_ih_l0") != std::string::npos,
                   st.message);
@@ -149,7 +153,7 @@ TEST_CASE("bind refuses missing and mis-shaped tensors by name") {
   }
   {
     auto m = policy_test::load_model("bad_policy_shape.lwt");
-    const lwit::Status st = policy.bind(m->model);
+    const lwit::Status st = policy.bind(m->model, tables_memory().data(), lwit::kPolicyTablesBytes);
     CHECK(!st.ok());
     CHECK_MESSAGE(std::string(st.message).find("policy.enc_goal.weight_ih_l0") != std::string::npos,
                   st.message);
@@ -157,7 +161,7 @@ TEST_CASE("bind refuses missing and mis-shaped tensors by name") {
   }
   {
     auto m = policy_test::load_model("vocab_nounk.lwt");  // meta.contents = 0
-    const lwit::Status st = policy.bind(m->model);
+    const lwit::Status st = policy.bind(m->model, tables_memory().data(), lwit::kPolicyTablesBytes);
     CHECK(!st.ok());
     CHECK_MESSAGE(std::string(st.message).find("no policy") != std::string::npos, st.message);
   }
@@ -166,5 +170,73 @@ TEST_CASE("bind refuses missing and mis-shaped tensors by name") {
     const char* instr[] = {"go"};
     CHECK(!policy.begin_episode("go", instr, 1, workspace().data(), workspace().size(),
                                 lwit::serial_executor(), &count).ok());
+  }
+}
+
+TEST_CASE("bind refuses null or too small tables memory and changes nothing") {
+  auto m = policy_test::load_model("policy.lwt");
+  lwit::Policy policy;
+  REQUIRE(policy.bind(m->model, tables_memory().data(), lwit::kPolicyTablesBytes).ok());
+  const Episode e = policy_test::load_episode("mixed");
+  lwit::Executor& ex = lwit::serial_executor();
+  uint8_t* ws = workspace().data();
+  const std::size_t wsb = workspace().size();
+  auto result = std::make_unique<lwit::PolicyStepResult>();
+  const int L = static_cast<int>(e.instruction_ptrs.size());
+  REQUIRE(policy.begin_episode(e.goal.c_str(), e.instruction_ptrs.data(), L, ws, wsb, ex).ok());
+  REQUIRE(policy.step(e.frames[0].get(), ws, wsb, ex, result.get()).ok());
+  std::vector<uint8_t> before(sizeof(lwit::PolicyEpisodeState));
+  std::memcpy(before.data(), &policy.state(), before.size());
+  const lwit::PolicyTables* tables = policy.tables();
+  REQUIRE(tables != nullptr);
+  REQUIRE(reinterpret_cast<std::uintptr_t>(tables) % lwit::kAlignment == 0);
+  const std::vector<uint8_t> tables_before(tables_memory());
+
+  std::vector<uint8_t> small(lwit::kPolicyTablesBytes - 1, 0xab);
+  lwit::Status st = policy.bind(m->model, small.data(), small.size());
+  CHECK(st.code == lwit::StatusCode::kWorkspaceTooSmall);
+  CHECK_MESSAGE(std::string(st.message).find("tables memory") != std::string::npos, st.message);
+  CHECK_MESSAGE(std::string(st.message).find("kPolicyTablesBytes") != std::string::npos, st.message);
+  CHECK(std::all_of(small.begin(), small.end(), [](uint8_t b) { return b == 0xab; }));
+  st = policy.bind(m->model, nullptr, lwit::kPolicyTablesBytes);
+  CHECK(st.code == lwit::StatusCode::kInvalidArgument);
+  CHECK_MESSAGE(std::string(st.message).find("null") != std::string::npos, st.message);
+  {  // a bad model with good tables memory: that memory is not written either
+    auto bad = policy_test::load_model("bad_policy_shape.lwt");
+    std::vector<uint8_t> fresh(lwit::kPolicyTablesBytes, 0xcd);
+    CHECK(!policy.bind(bad->model, fresh.data(), fresh.size()).ok());
+    CHECK(std::all_of(fresh.begin(), fresh.end(), [](uint8_t b) { return b == 0xcd; }));
+  }
+  CHECK(policy.bound());
+  CHECK(policy.tables() == tables);
+  CHECK(std::memcmp(before.data(), &policy.state(), before.size()) == 0);
+  CHECK(tables_memory() == tables_before);
+  // The episode goes on as if nothing happened.
+  CHECK(policy.step(e.frames[1].get(), ws, wsb, ex, result.get()).ok());
+}
+
+TEST_CASE("tables memory of any alignment gives the same tables and results") {
+  auto m = policy_test::load_model("policy.lwt");
+  const Episode e = policy_test::load_episode("mixed");
+  lwit::Policy aligned_policy, odd_policy;
+  REQUIRE(aligned_policy.bind(m->model, tables_memory().data(), lwit::kPolicyTablesBytes).ok());
+  std::vector<uint8_t> odd(lwit::kPolicyTablesBytes + 1);
+  REQUIRE(odd_policy.bind(m->model, odd.data() + 1, lwit::kPolicyTablesBytes).ok());
+  const uint8_t* odd_tables = reinterpret_cast<const uint8_t*>(odd_policy.tables());
+  CHECK(odd_tables >= odd.data() + 1);
+  CHECK(odd_tables + sizeof(lwit::PolicyTables) <= odd.data() + odd.size());
+  CHECK(std::memcmp(aligned_policy.tables(), odd_policy.tables(), sizeof(lwit::PolicyTables)) == 0);
+  lwit::Executor& ex = lwit::serial_executor();
+  auto a = std::make_unique<lwit::PolicyStepResult>(), b = std::make_unique<lwit::PolicyStepResult>();
+  const int L = static_cast<int>(e.instruction_ptrs.size());
+  uint8_t* ws = workspace().data();
+  const std::size_t wsb = workspace().size();
+  REQUIRE(aligned_policy.begin_episode(e.goal.c_str(), e.instruction_ptrs.data(), L, ws, wsb, ex).ok());
+  REQUIRE(odd_policy.begin_episode(e.goal.c_str(), e.instruction_ptrs.data(), L, ws, wsb, ex).ok());
+  for (int f = 0; f < 4; ++f) {
+    REQUIRE(aligned_policy.step(e.frames[f].get(), ws, wsb, ex, a.get()).ok());
+    REQUIRE(odd_policy.step(e.frames[f].get(), ws, wsb, ex, b.get()).ok());
+    REQUIRE(a->timestep_count == b->timestep_count);
+    CHECK(std::memcmp(a->timesteps, b->timesteps, sizeof(lwit::PolicyTimestep) * a->timestep_count) == 0);
   }
 }

@@ -37,9 +37,10 @@ namespace lwit {
 // agent_plan.h; a public header cannot include the runtime's private detector headers).
 //
 // kAgentWorkspaceBytes, the minimum: the agent's kept state (detector bindings, the step's
-// detections, mask and policy records, the center view's detection context) and the
-// largest scratch of one step with the views detected one after another: the detector over
-// one view, or the center view's kept pyramid + the policy or the mask head.
+// detections, mask and policy records, the center view's detection context, and the
+// policy's bind-time tables, kPolicyTablesBytes) and the largest scratch of one step with
+// the views detected one after another: the detector over one view, or the center view's
+// kept pyramid + the policy or the mask head.
 constexpr std::size_t kAgentWorkspaceBytes = 56u << 20;  // 56 MiB
 // kAgentConcurrentWorkspaceBytes: the same plus a second detector arena, so that with an
 // executor of 2 or more threads the four side views are detected two at a time (each on
@@ -47,7 +48,7 @@ constexpr std::size_t kAgentWorkspaceBytes = 56u << 20;  // 56 MiB
 // intra-op parallel too, but scales less than whole views do. Results are bit-identical
 // to the minimum layout and to any thread count. With less, views run one at a time.
 // Two lanes whatever the thread count (a third thread helps the center view only).
-constexpr std::size_t kAgentConcurrentWorkspaceBytes = 104u << 20;  // 104 MiB
+constexpr std::size_t kAgentConcurrentWorkspaceBytes = 107u << 20;  // 107 MiB
 
 struct AgentStepResult {
   bool done = false;          // the episode finished in this step: no robot action
@@ -69,9 +70,9 @@ struct AgentStepResult {
 
 struct AgentState;  // the agent's kept state, inside the workspace (runtime/agent/)
 
-// An Agent object holds the policy (its episode state and tables computed at bind: a few
-// MB, sizeof(lwit::Agent); keep it static or on the heap of the application, not on a
-// stack) and pointers into the model and workspace.
+// An Agent object holds the policy's episode state (about 100 KB, sizeof(lwit::Agent):
+// better static or on the application's heap than on a small stack) and pointers into the
+// model and the workspace (which holds everything else, the policy's tables included).
 class Agent {
  public:
   Agent() = default;

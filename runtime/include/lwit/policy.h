@@ -2,20 +2,22 @@
 // attention over the K views, action decoder, mask decoder, and the episode loop
 // (instruction index m, COMPLETE reruns on the same detections, done at m = L).
 //
+//   static uint8_t tables[lwit::kPolicyTablesBytes];     // kept while the policy is used
 //   lwit::Policy policy;
-//   policy.bind(model);                                  // pointers into the mapped file
+//   policy.bind(model, tables, sizeof(tables));          // pointers into the mapped file
 //   policy.begin_episode(goal, instructions, L, ws, kPolicyWorkspaceBytes, ex, &unknown);
 //   while (!result.done) {
 //     policy.step(views /* kK ViewDetections */, ws, kPolicyWorkspaceBytes, ex, &result);
 //     ... send result.action (+ mask of result.mask_det) to the robot ...
 //   }
 //
-// Never allocates, never throws. All working memory is the caller's workspace (at least
-// kPolicyWorkspaceBytes, any alignment: it is aligned inside); the episode state lives in
-// the Policy object itself (a plain struct, state()), with products of the weights that
-// bind() computes once (tables(), about 3 MiB). Results are bit-identical for any
-// executor / thread count. step() with caller-filled ViewDetections is the
-// "bring your own perception" path.
+// Never allocates, never throws. All memory is the caller's: the workspace of
+// begin_episode() and step() (scratch between calls, at least kPolicyWorkspaceBytes, any
+// alignment: it is aligned inside) and the tables memory given to bind() (kept: products of
+// the weights that bind() computes once, tables(); kPolicyTablesBytes, about 3 MiB, any
+// alignment). The episode state lives in the Policy object itself (a plain struct,
+// state(); a Policy is a few KB). Results are bit-identical for any executor / thread
+// count. step() with caller-filled ViewDetections is the "bring your own perception" path.
 #pragma once
 
 #include <cstddef>
@@ -108,6 +110,10 @@ struct PolicyTables {
   float mdec_fc_bias[kD];                 // W b_v + b
 };
 
+// Bytes of the tables memory Policy::bind() needs: the PolicyTables (3.03 MiB) and the
+// slack to align them to kAlignment inside memory of any alignment.
+constexpr std::size_t kPolicyTablesBytes = sizeof(PolicyTables) + kAlignment;
+
 // Pointers to the policy tensors inside the mapped weight file (PyTorch layouts).
 struct PolicyWeights {
   struct Lstm { const float *w_ih, *w_hh, *b_ih, *b_hh; };
@@ -133,9 +139,12 @@ struct PolicyWeights {
 
 class Policy {
  public:
-  // Binds every policy tensor of model (which must stay open and unchanged while this
-  // Policy is used). The error names the missing or mis-shaped tensor. Ends any episode.
-  Status bind(const ModelFile& model);
+  // Binds every policy tensor of model and computes the tables into tables_memory (at
+  // least kPolicyTablesBytes, any alignment). Both must stay alive and unchanged while this
+  // Policy is used (a copy of the Policy shares them). The error names the null or too
+  // small tables memory, or the missing or mis-shaped tensor; on any error nothing changes
+  // (the Policy and the tables memory are untouched). On success any episode ends.
+  Status bind(const ModelFile& model, void* tables_memory, std::size_t tables_bytes);
   bool bound() const { return model_ != nullptr; }
 
   // Tokenises and encodes goal and instructions[0..count) (NUL-terminated UTF-8) and starts
@@ -153,14 +162,14 @@ class Policy {
 
   const PolicyEpisodeState& state() const { return state_; }
   const PolicyWeights& weights() const { return weights_; }
-  const PolicyTables& tables() const { return tables_; }
+  const PolicyTables* tables() const { return tables_; }  // in the tables memory; null before bind
 
  private:
   const ModelFile* model_ = nullptr;
   PolicyWeights weights_{};
   uint32_t longest_word_ = 0;  // bytes of the longest vocabulary word
   PolicyEpisodeState state_{};
-  PolicyTables tables_{};  // about 3 MiB: a Policy (or Agent) is best kept static or on the heap
+  const PolicyTables* tables_ = nullptr;  // in the caller's tables memory
 };
 
 }  // namespace lwit
