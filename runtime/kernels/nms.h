@@ -39,7 +39,7 @@ void make_scored_indices(const float* scores, int64_t n, ScoredIndex* items);
 
 // Scratch bytes nms() takes from the arena for n boxes (released before it returns).
 constexpr std::size_t nms_scratch_bytes(int64_t n) {
-  return (sizeof(ScoredIndex) + sizeof(float) + 1) * std::size_t(n) + 3 * kAlignment;
+  return (sizeof(ScoredIndex) + 5 * sizeof(float) + 1) * std::size_t(n) + 7 * kAlignment;
 }
 
 // torchvision.ops.nms: boxes [n][4] (x1, y1, x2, y2), scores [n]. Visits the boxes by
