@@ -61,6 +61,9 @@ std::vector<Box4> random_nms_boxes(std::mt19937& rng, int n, float max_side) {
   return b;
 }
 
+constexpr lwit::kernels::Isa kAllIsas[] = {lwit::kernels::Isa::kPlain, lwit::kernels::Isa::kAvx2,
+                                           lwit::kernels::Isa::kAvx512, lwit::kernels::Isa::kNeon};
+
 const float (*as_boxes(const std::vector<Box4>& b))[4] {
   return reinterpret_cast<const float(*)[4]>(b.data());
 }
@@ -130,8 +133,7 @@ TEST_CASE("roi_align (CHW and channels-last bodies) equals the naive reference b
                                << "," << box[2] << "," << box[3]);
               CHECK(std::memcmp(fast.data(), naive.data(), fast.size() * sizeof(float)) == 0);
               // The channels-last bodies on a transposed copy of the map.
-              for (lwit::kernels::Isa isa : {lwit::kernels::Isa::kPlain, lwit::kernels::Isa::kAvx2,
-                                             lwit::kernels::Isa::kAvx512, lwit::kernels::Isa::kNeon}) {
+              for (lwit::kernels::Isa isa : kAllIsas) {
                 if (!lwit::kernels::set_isa(isa)) continue;
                 std::vector<float> from_hwc(fast.size(), -3.0f);
                 {
@@ -170,6 +172,7 @@ TEST_CASE("roi_align of a region outside the map is zero; inside a constant map 
 
 TEST_CASE("nms keeps what the naive greedy loop keeps, in the same order") {
   std::mt19937 rng(11);
+  const lwit::kernels::Isa initial = lwit::kernels::active_isa();
   for (int trial = 0; trial < 30; ++trial) {
     const int n = 1 + int(rng() % 400);
     std::vector<Box4> boxes = random_nms_boxes(rng, n, trial % 2 ? 40.0f : 150.0f);
@@ -180,10 +183,36 @@ TEST_CASE("nms keeps what the naive greedy loop keeps, in the same order") {
       for (int i = n / 3; i < n / 2; ++i) boxes[i].v[2] = boxes[i].v[0];
     }
     for (double t : {0.0, 0.3, 0.5, 0.7, 1.0}) {
-      INFO("trial " << trial << " n " << n << " threshold " << t);
-      CHECK(run_nms(boxes, scores, t) == naive_nms(boxes, scores, t));
+      const std::vector<int64_t> want = naive_nms(boxes, scores, t);
+      for (lwit::kernels::Isa isa : kAllIsas) {  // every compiled copy of the suppression loop
+        if (!lwit::kernels::set_isa(isa)) continue;
+        INFO("trial " << trial << " n " << n << " threshold " << t << " body " << lwit::kernels::isa_name(isa));
+        CHECK(run_nms(boxes, scores, t) == want);
+      }
+      lwit::kernels::set_isa(initial);
     }
   }
+}
+
+TEST_CASE("nms compares the float IoU with the double threshold exactly") {
+  // IoU of these two boxes in float, as nms computes it: 7 * 10 / (100 + 100 - 70).
+  const std::vector<Box4> boxes = {Box4{{0.0f, 0.0f, 10.0f, 10.0f}}, Box4{{3.0f, 0.0f, 13.0f, 10.0f}}};
+  const std::vector<float> scores = {2.0f, 1.0f};
+  const float inter = 7.0f * 10.0f;
+  const float iou = inter / (100.0f + 100.0f - inter);
+  const double at = double(iou);
+  const double below = std::nextafter(at, 0.0), above = std::nextafter(at, 1.0);  // not floats
+  const lwit::kernels::Isa initial = lwit::kernels::active_isa();
+  for (lwit::kernels::Isa isa : kAllIsas) {
+    if (!lwit::kernels::set_isa(isa)) continue;
+    INFO("body " << lwit::kernels::isa_name(isa));
+    CHECK(run_nms(boxes, scores, at) == std::vector<int64_t>{0, 1});     // iou > at: false
+    CHECK(run_nms(boxes, scores, above) == std::vector<int64_t>{0, 1});
+    CHECK(run_nms(boxes, scores, below) == std::vector<int64_t>{0});     // iou > below: true
+    CHECK(naive_nms(boxes, scores, below) == std::vector<int64_t>{0});
+    CHECK(naive_nms(boxes, scores, at) == std::vector<int64_t>{0, 1});
+  }
+  lwit::kernels::set_isa(initial);
 }
 
 TEST_CASE("nms corner cases") {
