@@ -30,8 +30,9 @@
 // the input transform, every point's GEMM and the output transform on the serial
 // executor, from the lane's own scratch: one parallel_for per conv instead of 2 + alpha^2
 // barriers per block. The blocks are the same for any thread count, and a block's values
-// do not depend on who computes it, so results stay bit-identical. Otherwise (1 thread,
-// one block) each stage of a block is split over the executor.
+// do not depend on who computes it, so results stay bit-identical. Otherwise (1 thread or
+// one block) each stage of a block is split over the executor: the transforms by channels,
+// the GEMMs by points (a static chunk of the alpha^2 points per thread, one barrier).
 #pragma once
 
 #include <cstddef>
