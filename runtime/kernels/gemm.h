@@ -47,6 +47,13 @@ struct GemmEpilogue {
 constexpr int kGemmKc = 256;
 constexpr int kGemmNc = 512;
 constexpr int kGemmPanel = 32;
+// The prepacked path (gemm_prepacked_b) takes no scratch, so its blocks are sized for the
+// caches alone: kc 512 halves the C reloads and the per-block barriers of 256 (fc6, 1000
+// rows: BM_BoxHead ~17% faster, loaded machine). Any block size sums every C element's K
+// terms in the same order (partial sums go through C between K blocks), so this changes
+// speed only, never a result.
+constexpr int kGemmPrepackedKc = 512;
+constexpr int kGemmPrepackedNc = 512;
 
 // Bytes of scratch gemm() (and every kernel built on it) takes from the arena, alignment
 // slack included.

@@ -9,6 +9,7 @@ namespace gemm_detail {
 namespace {
 
 static_assert(kGemmNc % kNr == 0, "the packed block holds whole panels");
+static_assert(kGemmPrepackedNc % kNr == 0, "a prepacked block is whole panels");
 
 // Panels of one work item: enough columns to reuse the A rows from L1, few enough that
 // small layers still split into several items per thread.
@@ -35,16 +36,16 @@ Status check_operands(int M, int N, int K, const float* A, int lda, float* C, in
 // not freshly packed into L2, so each thread keeps only its own panel groups there (with one
 // thread, row-major order thrashed L2 on fc6: 216 -> 181 ms). Packed blocks keep row order.
 template <typename Pack, typename Locate>
-void run_blocks(GemmBlock& p, Executor& executor, bool panel_major, const Pack& pack,
-                const Locate& locate) {
+void run_blocks(GemmBlock& p, Executor& executor, int block_n, int block_k, bool panel_major,
+                const Pack& pack, const Locate& locate) {
   const GemmBody& body = active_gemm_body();
   const int row_blocks = (p.M + body.mr - 1) / body.mr;
-  for (p.n0 = 0; p.n0 < p.N; p.n0 += kGemmNc) {
-    p.nc = p.N - p.n0 < kGemmNc ? p.N - p.n0 : kGemmNc;
+  for (p.n0 = 0; p.n0 < p.N; p.n0 += block_n) {
+    p.nc = p.N - p.n0 < block_n ? p.N - p.n0 : block_n;
     const int panels = (p.nc + kNr - 1) / kNr;
     const int groups = (panels + kPanelsPerItem - 1) / kPanelsPerItem;
-    for (p.k0 = 0; p.k0 < p.K; p.k0 += kGemmKc) {
-      p.kc = p.K - p.k0 < kGemmKc ? p.K - p.k0 : kGemmKc;
+    for (p.k0 = 0; p.k0 < p.K; p.k0 += block_k) {
+      p.kc = p.K - p.k0 < block_k ? p.K - p.k0 : block_k;
       locate(p);
       pack(p, panels);
       parallel_for(executor, int64_t(row_blocks) * groups, 1, [&](int64_t begin, int64_t end) {
@@ -75,7 +76,7 @@ Status gemm_packed(int M, int N, int K, const float* A, int lda, const PackB& pa
   }
   GemmBlock p{M, N, K, A, lda, C, ldc, &epilogue, packed, 0, 0, 0, 0, 0};
   run_blocks(
-      p, executor, /*panel_major=*/false,
+      p, executor, kGemmNc, kGemmKc, /*panel_major=*/false,
       [&](const GemmBlock& b, int panels) {
         parallel_for(executor, panels, 1, [&](int64_t begin, int64_t end) {
           for (int64_t q = begin; q < end; ++q) {
@@ -99,7 +100,7 @@ Status gemm_prepacked(int M, int N, int K, const float* A, int lda, const float*
   }
   GemmBlock p{M, N, K, A, lda, C, ldc, &epilogue, packed_b, 0, 0, 0, 0, long(K) * kNr};
   run_blocks(
-      p, executor, /*panel_major=*/true, [](const GemmBlock&, int) {},
+      p, executor, kGemmPrepackedNc, kGemmPrepackedKc, /*panel_major=*/true, [](const GemmBlock&, int) {},
       [&](GemmBlock& b) { b.packed = packed_b + (long(b.n0 / kNr) * K + b.k0) * kNr; });
   return Status::Ok();
 }

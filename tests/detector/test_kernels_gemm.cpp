@@ -155,7 +155,7 @@ const Case kPrepackedCases[] = {
     {29, 119, 300, true, BiasAxis::kPerCol, false, false, 0},   // cls_score-like: 3 panels + 23
     {100, 476, 513, true, BiasAxis::kPerCol, false, false, 3},  // bbox_pred-like: 14 panels + 28
     {57, 1100, 45, true, BiasAxis::kPerRow, true, true, 0},     // 3 N blocks, row bias, residual
-    {44, 64, 1030, true, BiasAxis::kPerCol, false, true, 0},    // 5 K blocks, the last of 6
+    {44, 64, 1030, true, BiasAxis::kPerCol, false, true, 0},    // K blocks: 2 of 512 (prepacked) or 4 of 256, then 6
 };
 
 }  // namespace
