@@ -1,5 +1,7 @@
 #include "lwit/thread_pool.h"
 
+#include <system_error>
+
 namespace lwit {
 namespace {
 
@@ -31,9 +33,18 @@ ThreadPool::ThreadPool(int threads) {
     const unsigned hw = std::thread::hardware_concurrency();
     threads = hw == 0 ? 1 : static_cast<int>(hw);
   }
-  threads_ = threads;
-  workers_.reset(new std::thread[threads_ - 1]);
-  for (int i = 0; i < threads_ - 1; ++i) workers_[i] = std::thread(&ThreadPool::worker_loop, this, i + 1);
+  if (threads > kMaxPoolThreads) threads = kMaxPoolThreads;
+  // threads_ counts the calling thread and the workers started so far: a worker only reads
+  // it through jobs, which start after the constructor.
+  threads_ = 1;
+  for (int i = 0; i < threads - 1; ++i) {
+    try {
+      workers_[i] = std::thread(&ThreadPool::worker_loop, this, i + 1);
+    } catch (const std::system_error&) {
+      break;  // the OS gave no more threads: run with those we have
+    }
+    ++threads_;
+  }
 }
 
 ThreadPool::~ThreadPool() {

@@ -218,3 +218,11 @@ TEST_CASE("threads <= 0 means the hardware's thread count") {
   pool.parallel_for(50, 1, &Coverage::run, &c);
   CHECK(c.each_once());
 }
+
+TEST_CASE("more threads than kMaxPoolThreads are clamped to it, and every index still runs once") {
+  ThreadPool pool(lwit::kMaxPoolThreads + 10);
+  CHECK(pool.threads() == lwit::kMaxPoolThreads);
+  Coverage c(1000);
+  pool.parallel_for(1000, 1, &Coverage::run, &c);
+  CHECK(c.each_once());
+}

@@ -3,7 +3,12 @@
 //   lwit::ThreadPool pool(4);       // 3 worker threads + the calling thread
 //   agent.step(..., pool, ...);     // the runtime calls pool.parallel_for
 //
-// It allocates only when it is created (its threads); parallel_for never allocates.
+// Its worker slots are a fixed array inside the object (at most kMaxPoolThreads threads):
+// lwit code never calls new or malloc. Creating the OS threads, once, in the constructor, is
+// the only place resources are taken (the C++ library allocates each thread's state and
+// stack); parallel_for never allocates. If the OS refuses a thread, the pool runs with the
+// threads it got (threads() says how many; results are bit-identical for any count); no
+// exception leaves the constructor.
 // Work is split deterministically: [0, n) becomes min(threads, n / grain) contiguous
 // chunks of near-equal size, chunk 0 runs on the calling thread and chunk i on worker i.
 // parallel_for blocks until every chunk is done. Calls from several application threads
@@ -14,7 +19,6 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
-#include <memory>
 #include <mutex>
 #include <thread>
 
@@ -22,9 +26,13 @@
 
 namespace lwit {
 
+// Most threads one pool runs (the calling thread included); more are clamped to it.
+constexpr int kMaxPoolThreads = 64;
+
 class ThreadPool final : public Executor {
  public:
-  // threads >= 1 (the calling thread counts); 0 or less means hardware_concurrency().
+  // threads >= 1 (the calling thread counts); 0 or less means hardware_concurrency();
+  // clamped to kMaxPoolThreads.
   explicit ThreadPool(int threads);
   ~ThreadPool() override;  // stops and joins the workers
   ThreadPool(const ThreadPool&) = delete;
@@ -50,7 +58,7 @@ class ThreadPool final : public Executor {
   bool called_from_pool() const;
 
   int threads_ = 1;
-  std::unique_ptr<std::thread[]> workers_;  // threads_ - 1
+  std::thread workers_[kMaxPoolThreads - 1];  // the first threads_ - 1 are running
 
   std::mutex call_mutex_;  // one parallel_for at a time
   std::atomic<std::thread::id> caller_{};
