@@ -45,26 +45,7 @@ void dots(const float* const* w, const float* x, int cols, float* out) {
   }
 }
 
-void rows(const float* W, int64_t ldw, const float* x, int cols, const float* bias, float* y,
-          bool accumulate, int64_t r0, int64_t r1) {
-  int64_t r = r0;
-  auto store = [&](int64_t row, float v) {
-    if (bias) v += bias[row];
-    y[row] = accumulate ? y[row] + v : v;
-  };
-  for (; r + 4 <= r1; r += 4) {
-    const float* w[4] = {W + r * ldw, W + (r + 1) * ldw, W + (r + 2) * ldw, W + (r + 3) * ldw};
-    float out[4];
-    dots<4>(w, x, cols, out);
-    for (int q = 0; q < 4; ++q) store(r + q, out[q]);
-  }
-  for (; r < r1; ++r) {
-    const float* w[1] = {W + r * ldw};
-    float out[1];
-    dots<1>(w, x, cols, out);
-    store(r, out[0]);
-  }
-}
+#include "kernels/x86/gemv_body_rows.h"
 
 void columns(const float* W, int64_t ldw, const float* x, int rows, float* y, int c0,
              int c1) {
