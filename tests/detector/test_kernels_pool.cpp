@@ -3,6 +3,8 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -19,7 +21,7 @@ TEST_CASE("max_pool2d matches the reference on odd sizes, any thread count") {
   struct Case { int c, h, w, k, s, p; };
   for (const Case& c : {Case{3, 11, 9, 3, 2, 1}, Case{4, 160, 160, 3, 2, 1}, Case{5, 10, 10, 1, 2, 0},
                         Case{2, 7, 7, 1, 2, 0}, Case{3, 8, 13, 2, 2, 0}, Case{1, 1, 1, 3, 2, 1},
-                        Case{6, 6, 5, 3, 1, 1}}) {
+                        Case{6, 6, 5, 3, 1, 1}, Case{2, 5, 601, 3, 2, 1}, Case{1, 4, 300, 3, 1, 1}}) {
     CAPTURE(c.h);
     CAPTURE(c.k);
     const int oh = lwit::pool_out_size(c.h, c.k, c.s, c.p), ow = lwit::pool_out_size(c.w, c.k, c.s, c.p);
@@ -32,6 +34,31 @@ TEST_CASE("max_pool2d matches the reference on odd sizes, any thread count") {
     std::fill(out.begin(), out.end(), 9.0f);
     lwit::max_pool2d(c.c, c.h, c.w, c.k, c.s, c.p, in.data(), out.data(), ex);
     CHECK(first_difference(out.data(), expected.data(), out.size()) == -1);
+  }
+}
+
+TEST_CASE("max_pool2d is bit-identical to the reference on ties of -0/+0 and NaN payloads") {
+  // The separable kernel must keep the row-major scan's choice: the first of equal maxima
+  // (-0 vs +0 compare equal) and the last NaN (payloads differ).
+  const uint32_t patterns[] = {0x00000000u, 0x80000000u, 0x3f800000u, 0x7fc00001u, 0x7fc00002u, 0xff800000u};
+  for (const int w : {7, 600}) {
+    const int c = 3, h = 9;
+    std::vector<float> in(std::size_t(c) * h * w);
+    uint32_t state = 12345u;
+    for (float& v : in) {
+      state = state * 1664525u + 1013904223u;
+      const uint32_t bits = patterns[(state >> 24) % 6];
+      std::memcpy(&v, &bits, 4);
+    }
+    for (const int s : {1, 2}) {
+      const int oh = lwit::pool_out_size(h, 3, s, 1), ow = lwit::pool_out_size(w, 3, s, 1);
+      std::vector<float> expected(std::size_t(c) * oh * ow), out(expected.size());
+      lwit::reference::max_pool2d(c, h, w, 3, s, 1, in.data(), expected.data());
+      lwit::max_pool2d(c, h, w, 3, s, 1, in.data(), out.data(), lwit::serial_executor());
+      CAPTURE(w);
+      CAPTURE(s);
+      CHECK(std::memcmp(out.data(), expected.data(), out.size() * sizeof(float)) == 0);
+    }
   }
 }
 
