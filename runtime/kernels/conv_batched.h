@@ -9,7 +9,8 @@
 //
 // Numerics: each output element is exactly conv2d()'s (and reference::conv2d's) for that
 // image: the same GEMM (gemm.h contract) with k = (c * kh + ky) * kw + kx and the same B
-// values; bit-identical for any thread count and any batch split.
+// values; bit-identical for any thread count and any batch split. Defined in conv2d.cpp,
+// which packs a single image as the batch of one.
 #pragma once
 
 #include <cstddef>
