@@ -37,10 +37,10 @@ bool host_is_little_endian() {
 
 // The stored bytes of t given its row-major bytes (numel x dtype size, no overflow): a
 // layout with padding stores more. Layout 1 (FC panels) rounds the rows up to whole
-// panels and needs 2 dims. Other values are recorded, not interpreted: their data is
+// panels and needs 2 dims; layout 2 (Winograd F(4,3)) stores 36 padded planes [out][in] and
+// needs an f32 [out, in, 3, 3]. Other values are recorded, not interpreted: their data is
 // numel x dtype size (FORMAT.md).
-Status layout_bytes(const TensorView& t, uint64_t* bytes) {
-  if (t.layout != kLayoutFcPanels) return Status::Ok();
+Status fc_panel_bytes(const TensorView& t, uint64_t* bytes) {
   if (t.ndim != 2) {
     return Status::Error(StatusCode::kBadModel, "tensor %s: layout 1 (%s) needs 2 dims [out, in], file has %u",
                          t.name, layout_name(t.layout), t.ndim);
@@ -52,6 +52,34 @@ Status layout_bytes(const TensorView& t, uint64_t* bytes) {
   }
   *bytes = rows * per_row;
   return Status::Ok();
+}
+
+Status winograd_f4_bytes(const TensorView& t, uint64_t* bytes) {
+  if (t.dtype != DType::kF32 || t.ndim != 4 || t.shape[2] != 3 || t.shape[3] != 3) {
+    char shape[64];
+    format_shape(t.shape, t.ndim, shape, sizeof(shape));
+    return Status::Error(StatusCode::kBadModel,
+                         "tensor %s: layout 2 (%s) needs an f32 [out,in,3,3], file has %s %s", t.name,
+                         layout_name(t.layout), dtype_name(t.dtype), shape);
+  }
+  // out x in < 2^64 - 2^33 + 1 (two u32s), so + the pad cannot overflow.
+  const uint64_t plane = uint64_t{t.shape[0]} * t.shape[1] + kWinogradF4PointPad;
+  const uint64_t per_plane = kWinogradF4Points * sizeof(float);
+  if (plane > UINT64_MAX / per_plane) {
+    return Status::Error(StatusCode::kBadModel, "tensor %s: shape overflows 64 bits", t.name);
+  }
+  *bytes = plane * per_plane;
+  return Status::Ok();
+}
+
+Status layout_bytes(const TensorView& t, uint64_t* bytes) {
+  if (t.layout == kLayoutFcPanels) return fc_panel_bytes(t, bytes);
+  if (t.layout == kLayoutWinogradF4) return winograd_f4_bytes(t, bytes);
+  return Status::Ok();
+}
+
+bool layout_is_padded(uint32_t layout) {
+  return layout == kLayoutFcPanels || layout == kLayoutWinogradF4;
 }
 
 // One table entry: name rules and sort order, dtype, shape, size, placement.
@@ -124,8 +152,8 @@ Status check_entry(const uint8_t* base, const Header& h, uint32_t index, const c
     return Status::Error(StatusCode::kBadModel,
                          "tensor %s: bytes is %llu, %s %s%s%s needs %llu", name,
                          static_cast<unsigned long long>(t.bytes), dtype_name(t.dtype), shape,
-                         t.layout == kLayoutFcPanels ? " in layout " : "",
-                         t.layout == kLayoutFcPanels ? layout_name(t.layout) : "",
+                         layout_is_padded(t.layout) ? " in layout " : "",
+                         layout_is_padded(t.layout) ? layout_name(t.layout) : "",
                          static_cast<unsigned long long>(expected_bytes));
   }
   if (offset % kAlignment != 0) {
@@ -165,6 +193,7 @@ const char* layout_name(uint32_t layout) {
   switch (layout) {
     case kLayoutRowMajor: return "row-major";
     case kLayoutFcPanels: return "fc-panels-32";
+    case kLayoutWinogradF4: return "winograd-f4";
   }
   return "reserved";
 }

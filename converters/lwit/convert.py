@@ -6,14 +6,20 @@ import sys
 import time
 
 from . import checkpoints, lwt_format
-from .detector import detector_layouts, detector_tensors
+from .detector import detector_layouts, detector_tensors, winograd_f4_tensors
 from .policy import policy_tensors, vocab_size
 
 DESCRIPTION = """Convert a Mask R-CNN R50-FPN detector checkpoint (torchvision, either key-name
 style, BatchNorm2d or FrozenBatchNorm2d) and an LWIT policy checkpoint into one lwit weight
 file. Unknown, missing or mis-shaped tensors are refused by name."""
 
-EPILOG = """--quantize int8 (with --calibration) is reserved for the fixed-point runtime, a later
+EPILOG = """By default the file also holds, for each 3x3 conv the runtime runs as Winograd F(4,3)
+(14 of them: the stride-1 ResNet conv2s up to 256 wide and the three finest FPN layer
+convs), its transformed weights (`<conv>.weight_wf4`, layout 2 of weights/FORMAT.md), so that
+the runtime does not transform them on every call; they add about 84 MB (80.5 MiB) to the file.
+--no-winograd-weights leaves them out: a smaller file, on which the runtime transforms those
+weights per call (same results, bit for bit; ~15 ms more CPU per view).
+--quantize int8 (with --calibration) is reserved for the fixed-point runtime, a later
 issue: it is not implemented yet and is refused."""
 
 
@@ -28,6 +34,9 @@ def parse_args(argv):
     p.add_argument("--bn-eps", type=float, default=1e-5, metavar="X",
                    help="BatchNorm eps used when folding (default 1e-5; 0 for checkpoints "
                         "trained with torchvision <= 0.7, e.g. the public ALFRED/MOCA detectors)")
+    p.add_argument("--no-winograd-weights", dest="winograd_weights", action="store_false",
+                   help="leave out the pre-transformed Winograd weights (~84 MB smaller file; "
+                        "the runtime then transforms them per call, same results)")
     p.add_argument("--quantize", choices=["int8"],
                    help="int8 weights and activations: NOT IMPLEMENTED YET (a later issue)")
     p.add_argument("--calibration", nargs="+", metavar="EPISODE_DIR",
@@ -100,6 +109,8 @@ def convert(args, log):
     log(f"read {args.detector}: {len(det_sd)} tensors")
     log(f"detector: checking names and shapes, folding BatchNorm (eps {args.bn_eps:g})")
     tensors.update(detector_tensors(det_sd, bn_eps=args.bn_eps, log=log))
+    if args.winograd_weights:
+        tensors.update(winograd_f4_tensors(tensors))
     tensors.update(lwt_format.metadata_tensors(vocab))
 
     meta = lwt_format.default_meta(len(vocab), bn_eps=args.bn_eps, contents=3)
@@ -108,9 +119,13 @@ def convert(args, log):
     def progress(i, n, name):
         if i % step == 0 or i == n:
             log(f"  wrote {i}/{n} tensors")
-    layouts = detector_layouts()
-    log(f"writing {args.output}: {len(tensors)} tensors, {len(layouts)} FC weights as "
-        f"layout {lwt_format.LAYOUT_FC_PANELS} (32-row panels for the packed GEMM)")
+    layouts = detector_layouts(winograd_weights=args.winograd_weights)
+    panels = sum(v == lwt_format.LAYOUT_FC_PANELS for v in layouts.values())
+    winograd = sum(v == lwt_format.LAYOUT_WINOGRAD_F4 for v in layouts.values())
+    log(f"writing {args.output}: {len(tensors)} tensors, {panels} FC weights as "
+        f"layout {lwt_format.LAYOUT_FC_PANELS} (32-row panels for the packed GEMM), "
+        + (f"{winograd} Winograd F(4,3) companions as layout {lwt_format.LAYOUT_WINOGRAD_F4}"
+           if winograd else "no Winograd companions (--no-winograd-weights)"))
     try:
         nbytes = lwt_format.write_lwt(args.output, meta, tensors, layouts=layouts, progress=progress)
     except OSError as e:

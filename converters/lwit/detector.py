@@ -24,9 +24,36 @@ FC_PANEL_TENSORS = (
 )
 
 
-def detector_layouts():
-    """{file name: layout code} of the detector tensors not stored row-major."""
-    return {name: lwt_format.LAYOUT_FC_PANELS for name in FC_PANEL_TENSORS}
+# The 3x3 convs the runtime runs as Winograd F(4,3) (runtime/detector/backbone.cpp
+# conv2_winograd: the stride-1 bottleneck conv2s at most trunk_plan::kBackboneWinogradMaxWidth
+# = 256 wide, i.e. layer1's blocks and the blocks >= 1 of layer2 and layer3; fpn.cpp
+# fpn_layer_winograd: the layer blocks of the trunk_plan::kFpnWinogradLevels = 3 finest
+# levels). Each gets a companion `<conv>.weight_wf4` in layout 2, its weight transformed
+# at conversion so that the runtime does not transform it on every call.
+WINOGRAD_F4_CONVS = tuple(
+    [f"detector.backbone.body.layer1.{b}.conv2" for b in range(3)]
+    + [f"detector.backbone.body.layer2.{b}.conv2" for b in range(1, 4)]
+    + [f"detector.backbone.body.layer3.{b}.conv2" for b in range(1, 6)]
+    + [f"detector.backbone.fpn.layer_blocks.{i}.0" for i in range(3)])
+
+
+def winograd_f4_name(conv):
+    return f"{conv}.weight{lwt_format.WINOGRAD_F4_SUFFIX}"
+
+
+def winograd_f4_tensors(tensors):
+    """{companion name: the conv's weight} for WINOGRAD_F4_CONVS, given the detector's
+    tensors; write them with layout LAYOUT_WINOGRAD_F4 (the writer transforms them)."""
+    return {winograd_f4_name(conv): tensors[f"{conv}.weight"] for conv in WINOGRAD_F4_CONVS}
+
+
+def detector_layouts(winograd_weights=True):
+    """{file name: layout code} of the detector tensors not stored row-major: the FC
+    panels, and the Winograd companions unless winograd_weights is False."""
+    out = {name: lwt_format.LAYOUT_FC_PANELS for name in FC_PANEL_TENSORS}
+    if winograd_weights:
+        out.update({winograd_f4_name(c): lwt_format.LAYOUT_WINOGRAD_F4 for c in WINOGRAD_F4_CONVS})
+    return out
 
 
 def build_detector(frozen_bn=False):

@@ -29,6 +29,12 @@ DTYPE_CODES = {v: k for k, v in DTYPES.items()}
 LAYOUT_ROW_MAJOR = 0
 LAYOUT_FC_PANELS = 1  # [out, in] as ceil(out/32) panels of [in][32], zero-padded rows
 FC_PANEL_ROWS = 32
+# [out, in, 3, 3] f32 stored as its Winograd F(4x4, 3x3) transform (36 padded planes): the
+# companion `<conv>.weight_wf4` of a row-major conv weight.
+LAYOUT_WINOGRAD_F4 = 2
+WINOGRAD_F4_POINTS = 36
+WINOGRAD_F4_POINT_PAD = 16  # winograd_detail::kPointPad
+WINOGRAD_F4_SUFFIX = "_wf4"
 
 
 def pack_fc_panels(w):
@@ -55,6 +61,78 @@ def unpack_fc_panels(stored, shape, name="tensor"):
     if np.any(full[rows:] != 0):
         raise ValueError(f"{name}: layout 1 padding rows are not zero")
     return np.ascontiguousarray(full[:rows])
+
+def _f32(x):
+    return np.float32(x)
+
+
+# The constants of Transforms<4>::filter (runtime/kernels/winograd_conv3x3.cpp), each a
+# float expression evaluated in float there: -1.0f / 6.0f, 1.0f / 24.0f, ...
+_QUARTER = _f32(0.25)
+_MINUS_SIXTH = _f32(-1.0) / _f32(6.0)
+_TWENTYFOURTH = _f32(1.0) / _f32(24.0)
+_TWELFTH = _f32(1.0) / _f32(12.0)
+_SIXTH = _f32(1.0) / _f32(6.0)
+
+
+def _filter_f4(g0, g1, g2):
+    """G applied to (g0, g1, g2) (float32 arrays): the 6 outputs, with the operations and
+    their order of Transforms<4>::filter, every one rounded to float32 (no fused
+    multiply-add: the C++ is compiled with -ffp-contract=off)."""
+    s = g0 + g2
+    return (_QUARTER * g0,
+            _MINUS_SIXTH * (s + g1),
+            _MINUS_SIXTH * (s - g1),
+            (_TWENTYFOURTH * g0 + _TWELFTH * g1) + _SIXTH * g2,
+            (_TWENTYFOURTH * g0 - _TWELFTH * g1) + _SIXTH * g2,
+            g2)
+
+
+def winograd_f4_planes(w):
+    """U = G g G^T of every filter of a float32 [out, in, 3, 3]: (36, out, in), point
+    xi = 6 r + c. Columns first (G g, over ky), then rows ((G g) G^T, over kx), as
+    weight_filters<4> does, so the result is bit for bit the C++ one."""
+    w = np.asarray(w)
+    if w.dtype != np.float32 or w.ndim != 4 or w.shape[2:] != (3, 3):
+        raise ValueError(f"layout {LAYOUT_WINOGRAD_F4} (winograd-f4) needs a float32 [out, in, 3, 3], "
+                         f"not {w.dtype} {list(w.shape)}")
+    g = [[np.ascontiguousarray(w[:, :, ky, kx]) for kx in range(3)] for ky in range(3)]
+    # gt[r][kx] = (G g)[r, kx]: G over ky for each column kx.
+    cols = [_filter_f4(g[0][kx], g[1][kx], g[2][kx]) for kx in range(3)]
+    gt = [[cols[kx][r] for kx in range(3)] for r in range(6)]
+    planes = []
+    for r in range(6):
+        planes.extend(_filter_f4(gt[r][0], gt[r][1], gt[r][2]))  # G over kx: points 6r .. 6r+5
+    out = np.stack(planes)
+    assert out.dtype == np.float32
+    return out
+
+
+def pack_winograd_f4(w):
+    """A float32 [out, in, 3, 3] in layout 2, 1-D: the 36 planes [out][in] of
+    winograd_f4_planes, each followed by WINOGRAD_F4_POINT_PAD zeros (what
+    winograd_transform_weights(kWinogradTileF4, in, out, w, u) writes, padding zeroed)."""
+    planes = winograd_f4_planes(w)
+    stored = np.zeros((WINOGRAD_F4_POINTS, planes[0].size + WINOGRAD_F4_POINT_PAD), dtype=np.float32)
+    stored[:, :planes[0].size] = planes.reshape(WINOGRAD_F4_POINTS, -1)
+    return stored.reshape(-1)
+
+
+def unpack_winograd_f4(stored, shape, name="tensor"):
+    """The (36, out, in) planes of a layout 2 tensor of logical shape [out, in, 3, 3]; the
+    padding must be zero."""
+    if len(shape) != 4 or tuple(shape[2:]) != (3, 3):
+        raise ValueError(f"{name}: layout 2 needs a logical shape [out, in, 3, 3], not {list(shape)}")
+    out, inp = shape[0], shape[1]
+    plane = out * inp + WINOGRAD_F4_POINT_PAD
+    if stored.size != WINOGRAD_F4_POINTS * plane:
+        raise ValueError(f"{name}: {stored.size} elements stored, layout 2 of {list(shape)} needs "
+                         f"{WINOGRAD_F4_POINTS} x ({out} x {inp} + {WINOGRAD_F4_POINT_PAD})")
+    rows = stored.reshape(WINOGRAD_F4_POINTS, plane)
+    if np.any(rows[:, out * inp:] != 0):
+        raise ValueError(f"{name}: layout 2 padding is not zero")
+    return np.ascontiguousarray(rows[:, :out * inp].reshape(WINOGRAD_F4_POINTS, out, inp))
+
 
 # Meta fields in file order: (name, struct code, count).
 META_FIELDS = [
@@ -128,7 +206,8 @@ def _align(n):
 def write_lwt(path, meta, tensors, layouts=None, progress=None):
     """Write tensors ({name: numpy array}) and meta (dict as default_meta) to path.
     layouts: optional {name: layout code}; a tensor in LAYOUT_FC_PANELS is given logical
-    (row-major [out, in]) and stored packed, other codes store the array as given.
+    (row-major [out, in]) and stored packed, one in LAYOUT_WINOGRAD_F4 is given as the conv
+    weight [out, in, 3, 3] and stored as its transform; other codes store the array as given.
     progress(i, n, name) is called per tensor."""
     layouts = layouts or {}
     unknown = sorted(set(layouts) - set(tensors))
@@ -149,9 +228,11 @@ def write_lwt(path, meta, tensors, layouts=None, progress=None):
         if a.ndim > 4:
             raise ValueError(f"tensor {name}: {a.ndim} dimensions, at most 4")
         arrays.append(np.asarray(a, dtype=dt, order="C"))  # keeps ndim 0 (ascontiguousarray would not)
-        if layouts.get(name, LAYOUT_ROW_MAJOR) == LAYOUT_FC_PANELS:
+        pack = {LAYOUT_FC_PANELS: pack_fc_panels,
+                LAYOUT_WINOGRAD_F4: pack_winograd_f4}.get(layouts.get(name, LAYOUT_ROW_MAJOR))
+        if pack:
             try:
-                stored.append(pack_fc_panels(arrays[-1]))
+                stored.append(pack(arrays[-1]))
             except ValueError as e:
                 raise ValueError(f"tensor {name}: {e}")
         else:
@@ -199,8 +280,8 @@ def write_lwt(path, meta, tensors, layouts=None, progress=None):
 
 def read_lwt(path, unpack=True):
     """Read a file written by write_lwt: (meta dict, {name: array}, {name: layout}).
-    Layout 1 tensors come back row-major in their logical shape (unpack=False: as stored,
-    1-D). Checks the structure and the checksums (the C++ reader is the thorough one)."""
+    Layout 1 tensors come back row-major in their logical shape, layout 2 ones as their
+    (36, out, in) transform planes (unpack=False: both as stored, 1-D). Checks the structure and the checksums (the C++ reader is the thorough one)."""
     raw = open(path, "rb").read()
     (magic, version, header_bytes, file_bytes, meta_offset, meta_bytes, count, table_offset,
      entry_bytes, meta_crc, data_offset, data_bytes, table_crc) = struct.unpack_from(
@@ -231,6 +312,8 @@ def read_lwt(path, unpack=True):
             if ndim != 2:
                 raise ValueError(f"{path}: tensor {name}: layout 1 needs 2 dims, has {ndim}")
             tensors[name] = unpack_fc_panels(array, shape, f"{path}: tensor {name}") if unpack else array
+        elif layout == LAYOUT_WINOGRAD_F4:
+            tensors[name] = unpack_winograd_f4(array, shape, f"{path}: tensor {name}") if unpack else array
         else:
             tensors[name] = array.reshape(shape)
         layouts[name] = layout

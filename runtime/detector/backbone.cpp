@@ -29,9 +29,18 @@ struct BlockBuffers {
 
 // conv2 runs Winograd F(4,3) where it is stride 1 and at most 256 wide (layer1..3; faster
 // there than im2col, bench_kernels; layer4's 512-wide 10x10 stays on conv2d). trunk_plan.h
-// plans its scratch.
+// plans its scratch (the per-call weight transform's included, so a file without the
+// transformed weights runs in the same workspace). The converter's
+// detector.WINOGRAD_F4_CONVS lists the same convs.
 bool conv2_winograd(const BottleneckWeights& w, const Conv2dShape& s2) {
   return winograd_conv3x3_applies(s2) && w.conv2.in_c <= trunk_plan::kBackboneWinogradMaxWidth;
+}
+
+// conv2 3x3 F(4,3): with the file's transformed weights when bound, else transformed here.
+Status conv2_f4(const ConvWeights& c, const Conv2dShape& s2, const float* x, const Conv2dEpilogue& ep,
+                float* y, Arena& arena, Executor& ex) {
+  return c.winograd_f4 ? winograd_conv3x3_transformed(kWinogradTileF4, s2, 1, x, c.winograd_f4, ep, y, arena, ex)
+                       : winograd_conv3x3(kWinogradTileF4, s2, x, c.weight, ep, y, arena, ex);
 }
 
 Status run_bottleneck(const BottleneckWeights& w, const float* x, int in_h, int in_w,
@@ -45,7 +54,7 @@ Status run_bottleneck(const BottleneckWeights& w, const float* x, int in_h, int 
   relu.bias = w.conv2.bias;
   LWIT_RETURN_IF_ERROR(
       conv2_winograd(w, s2)
-          ? winograd_conv3x3(kWinogradTileF4, s2, buf.t1, w.conv2.weight, relu, buf.t2, arena, ex)
+          ? conv2_f4(w.conv2, s2, buf.t1, relu, buf.t2, arena, ex)
           : conv2d(s2, buf.t1, w.conv2.weight, relu, buf.t2, arena, ex));
   const int oh = s2.out_h(), ow = s2.out_w();
   const float* identity = x;
@@ -85,12 +94,15 @@ Status bind_backbone(const ModelFile& model, BackboneWeights* out) {
       const int in_c = block_in_channels(layer, b);
       std::snprintf(name, sizeof(name), "%s.layer%d.%d.conv1", kBody, layer + 1, b);
       LWIT_RETURN_IF_ERROR(bind_conv(model, name, width, in_c, 1, &w.conv1));
+      w.stride = (b == 0 && layer > 0) ? 2 : 1;
       std::snprintf(name, sizeof(name), "%s.layer%d.%d.conv2", kBody, layer + 1, b);
       LWIT_RETURN_IF_ERROR(bind_conv(model, name, width, width, 3, &w.conv2));
+      if (conv2_winograd(w, conv_shape(width, 1, 1, width, 3, w.stride, 1))) {
+        LWIT_RETURN_IF_ERROR(bind_conv_winograd_f4(model, name, &w.conv2));
+      }
       std::snprintf(name, sizeof(name), "%s.layer%d.%d.conv3", kBody, layer + 1, b);
       LWIT_RETURN_IF_ERROR(bind_conv(model, name, channels, width, 1, &w.conv3));
       w.downsample = ConvWeights();
-      w.stride = (b == 0 && layer > 0) ? 2 : 1;
       if (b == 0) {
         std::snprintf(name, sizeof(name), "%s.layer%d.0.downsample.0", kBody, layer + 1);
         LWIT_RETURN_IF_ERROR(bind_conv(model, name, channels, in_c, 1, &w.downsample));

@@ -11,6 +11,19 @@
 
 namespace lwit {
 
+// The layer blocks' 3x3 convs: Winograd F(4,3) where it is faster than im2col at one view
+// (bench_kernels BM_Winograd vs BM_Conv3x3Im2col, weights transformed per call): 80, 40 and
+// 20 pixels; the 10x10 level stays on conv2d. With the file's transformed weights when
+// bound (the converter's detector.WINOGRAD_F4_CONVS), else transformed per call.
+// (trunk_plan.h plans the scratch of both, the per-call transform's included.)
+static bool fpn_layer_winograd(int level) { return level < trunk_plan::kFpnWinogradLevels; }
+
+static Status fpn_layer_f4(const ConvWeights& c, const Conv2dShape& s, const float* x, const Conv2dEpilogue& ep,
+                           float* y, Arena& arena, Executor& ex) {
+  return c.winograd_f4 ? winograd_conv3x3_transformed(kWinogradTileF4, s, 1, x, c.winograd_f4, ep, y, arena, ex)
+                       : winograd_conv3x3(kWinogradTileF4, s, x, c.weight, ep, y, arena, ex);
+}
+
 Status bind_fpn(const ModelFile& model, FpnWeights* out) {
   char name[96];
   for (int i = 0; i < 4; ++i) {
@@ -18,15 +31,10 @@ Status bind_fpn(const ModelFile& model, FpnWeights* out) {
     LWIT_RETURN_IF_ERROR(bind_conv(model, name, kFpnChannels, kBackboneLayerChannels[i], 1, &out->inner[i]));
     std::snprintf(name, sizeof(name), "detector.backbone.fpn.layer_blocks.%d.0", i);
     LWIT_RETURN_IF_ERROR(bind_conv(model, name, kFpnChannels, kFpnChannels, 3, &out->layer[i]));
+    if (fpn_layer_winograd(i)) LWIT_RETURN_IF_ERROR(bind_conv_winograd_f4(model, name, &out->layer[i]));
   }
   return Status::Ok();
 }
-
-// The layer blocks' 3x3 convs: Winograd F(4,3) where it is faster than im2col at one view
-// (bench_kernels BM_Winograd vs BM_Conv3x3Im2col, weights transformed per call): 80, 40 and
-// 20 pixels; the 10x10 level stays on conv2d.
-// (trunk_plan.h plans the scratch of both.)
-static bool fpn_layer_winograd(int level) { return level < trunk_plan::kFpnWinogradLevels; }
 
 Status run_fpn(const FpnWeights& w, const BackboneOutputs& c, Arena& arena, Executor& ex,
                const FpnFeatures& out) {
@@ -58,8 +66,7 @@ Status run_fpn(const FpnWeights& w, const BackboneOutputs& c, Arena& arena, Exec
     bias.bias = w.layer[l].bias;
     const Conv2dShape layer = conv_shape(kFpnChannels, h, wd, kFpnChannels, 3, 1, 1);
     st = fpn_layer_winograd(l)
-             ? winograd_conv3x3(kWinogradTileF4, layer, inner[l], w.layer[l].weight, bias,
-                                out.level[l], arena, ex)
+             ? fpn_layer_f4(w.layer[l], layer, inner[l], bias, out.level[l], arena, ex)
              : conv2d(layer, inner[l], w.layer[l].weight, bias, out.level[l], arena, ex);
   }
   if (st.ok()) {

@@ -64,9 +64,27 @@ class FixtureModelTest(unittest.TestCase):
         self.assertAlmostEqual(m["bn_eps"], 1e-5, places=10)
         self.assertEqual((m["rpn_pre_nms_top_n"], m["rpn_post_nms_top_n"]), (1000, 1000))
         self.assertAlmostEqual(m["box_score_thresh"], 0.05, places=7)
-        # The box head's FC weights in layout 1 (FC panels), everything else row-major.
-        self.assertEqual(sorted(k for k, v in self.layouts.items() if v != 0), sorted(det.FC_PANEL_TENSORS))
+        # The box head's FC weights in layout 1 (FC panels), the Winograd F(4,3) companions in
+        # layout 2, everything else row-major.
+        companions = [det.winograd_f4_name(c) for c in det.WINOGRAD_F4_CONVS]
+        self.assertEqual(len(companions), 14)
+        self.assertEqual(sorted(k for k, v in self.layouts.items() if v != 0),
+                         sorted(list(det.FC_PANEL_TENSORS) + companions))
         self.assertTrue(all(self.layouts[k] == lwt_format.LAYOUT_FC_PANELS for k in det.FC_PANEL_TENSORS))
+        self.assertTrue(all(self.layouts[k] == lwt_format.LAYOUT_WINOGRAD_F4 for k in companions))
+
+    def test_winograd_companions(self):
+        """Each companion is the transform of the conv's weight as the file holds it (the C++
+        side checks it bit for bit against winograd_transform_weights: test_winograd_weights),
+        with the conv's logical shape and zero padding; every name fits the table."""
+        _, raw, _ = lwt_format.read_lwt(FIX / "model.lwt", unpack=False)
+        for conv in det.WINOGRAD_F4_CONVS:
+            name = det.winograd_f4_name(conv)
+            self.assertLess(len(name), lwt_format.NAME_BYTES, name)
+            w = self.tensors[f"{conv}.weight"]
+            self.assertEqual(w.shape[2:], (3, 3), name)
+            self.assertEqual(raw[name].tobytes(), lwt_format.pack_winograd_f4(w).tobytes(), name)
+            np.testing.assert_array_equal(self.tensors[name], lwt_format.winograd_f4_planes(w), err_msg=name)
 
     def test_fc_panels_as_stored(self):
         """The stored bytes of each layout 1 weight against the checkpoint, through FORMAT.md's
@@ -121,7 +139,9 @@ class FixtureModelTest(unittest.TestCase):
             name = "policy." + key
             self.assertTrue((self.tensors[name] == value.numpy()).all(), name)
             seen.add(name)
-        self.assertEqual(sorted(k for k in self.tensors if not k.startswith("meta.")), sorted(seen))
+        companions = {det.winograd_f4_name(c) for c in det.WINOGRAD_F4_CONVS}
+        self.assertEqual(sorted(k for k in self.tensors if not k.startswith("meta.") and k not in companions),
+                         sorted(seen))
         for name, a in self.tensors.items():
             if not name.startswith("meta."):
                 self.assertEqual(a.dtype.str, "<f4", name)
@@ -152,7 +172,8 @@ class CliTest(unittest.TestCase):
 
     def test_other_styles_eps_zero(self):
         """Old key names, `module.`, a `model` wrapper, FrozenBatchNorm2d tensors, a policy
-        under `state_dict` with its `vocab`, and --bn-eps 0."""
+        under `state_dict` with its `vocab`, --bn-eps 0, and --no-winograd-weights (no
+        layout 2 companions, everything else as usual)."""
         frozen = det.build_detector(frozen_bn=True)
         frozen.load_state_dict(self.det_sd)
         renames = {"backbone.fpn.inner_blocks.2.0.weight": "backbone.fpn.inner_blocks.2.weight",
@@ -162,13 +183,17 @@ class CliTest(unittest.TestCase):
         det_path = self.save("det_old.pth", {"model": det_sd, "epoch": 12})
         pol_path = self.save("pol_wrapped.pth", {"state_dict": self.pol_sd, "vocab": self.vocab})
         out = self.dir / "other.lwt"
-        r = run("--detector", det_path, "--policy", pol_path, "--bn-eps", "0", "-o", out)
+        r = run("--detector", det_path, "--policy", pol_path, "--bn-eps", "0", "--no-winograd-weights", "-o", out)
         self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("no Winograd companions (--no-winograd-weights)", r.stdout)
         self.assertIn(f"vocabulary: {len(self.vocab)} words", r.stdout)
         self.assertIn("53 BatchNorms folded (eps 0)", r.stdout)
         self.assertIn(f"wrote {out}", r.stdout)
-        meta, tensors, _ = lwt_format.read_lwt(out)
+        meta, tensors, layouts = lwt_format.read_lwt(out)
         self.assertEqual(meta["bn_eps"], 0.0)
+        self.assertEqual(sorted(k for k, v in layouts.items() if v != 0), sorted(det.FC_PANEL_TENSORS))
+        self.assertFalse([k for k in tensors if k.endswith(lwt_format.WINOGRAD_F4_SUFFIX)])
+        self.assertEqual(len(tensors), len(self.tensors_of_fixture()) - len(det.WINOGRAD_F4_CONVS))
         want = det.detector_tensors(self.det_sd, bn_eps=0.0)
         _, pairs = det.reference_layout()
         conv, bn = pairs[7]
@@ -181,10 +206,15 @@ class CliTest(unittest.TestCase):
             self.assertTrue((tensors["policy." + k] == v.numpy()).all(), k)
         self.assertEqual(strings(tensors, "vocab"), self.vocab)
 
+    def tensors_of_fixture(self):
+        return lwt_format.read_lwt(FIX / "model.lwt", unpack=False)[1]
+
     def test_quantize_not_implemented(self):
         r = run("--help")
         self.assertEqual(r.returncode, 0)
         self.assertIn("not implemented yet", " ".join(r.stdout.split()))
+        self.assertIn("--no-winograd-weights", r.stdout)
+        self.assertIn("about 84 MB", " ".join(r.stdout.split()))
         out = self.dir / "q.lwt"
         r = run("--detector", FIX / "detector.pth", "--policy", FIX / "policy.pth",
                 "--vocab", FIX / "vocab.txt", "--quantize", "int8", "--calibration", "ep", "-o", out)

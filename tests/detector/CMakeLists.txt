@@ -43,3 +43,7 @@ lwit_add_doctest(test_mask_batch SOURCES test_mask_batch.cpp LIBS lwit_io lwit_t
                  FIXTURES "detector_ref;model_ref")
 lwit_add_doctest(test_mask_batch_views SOURCES test_mask_batch_views.cpp LIBS lwit_io lwit_threads
                  LABELS "detector;parity" FIXTURES "detector_ref;model_ref")
+# h9 (issue 6): the model file's Winograd F(4,3) weights (layout 2) vs the C++ transform, bit
+# for bit, and the detector without them (per-call transform) bit-identical.
+lwit_add_doctest(test_winograd_weights SOURCES test_winograd_weights.cpp LIBS lwit_io lwit_threads
+                 LABELS detector FIXTURES "detector_ref;model_ref")

@@ -168,11 +168,23 @@ TEST_CASE("run_trunk: identical bits for 1, 2 and 3 threads; the arena plan hold
   CHECK(lwit_test::first_difference(pyramid(image, three).data(), serial.data(), serial.size()) == -1);
 
   // Exactly kTrunkArenaBytes suffice, kFpnOutputBytes stay allocated, and no allocation.
+  // The plan covers a file without the Winograd F(4,3) weights (conv_weights.h: transformed
+  // per call, in the arena): measured on that path (the file's are cleared), the file's
+  // path needs less.
+  lwit::TrunkWeights per_call = model().trunk;
+  for (lwit::BottleneckWeights& b : per_call.backbone.blocks) b.conv2.winograd_f4 = nullptr;
+  for (lwit::ConvWeights& c : per_call.fpn.layer) c.winograd_f4 = nullptr;
+  {
+    lwit_test::TestArena with_file_weights(lwit::kTrunkArenaBytes);
+    lwit::FpnFeatures g;
+    REQUIRE(lwit::run_trunk(model().trunk, image.data(), with_file_weights.arena, two, &g).ok());
+    CHECK(with_file_weights.arena.high_water() <= lwit::kTrunkArenaBytes);
+  }
   lwit_test::TestArena arena(lwit::kTrunkArenaBytes);
   lwit::FpnFeatures f;
   {
     lwit_test::AllocationCounter counter;
-    const lwit::Status st = lwit::run_trunk(model().trunk, image.data(), arena.arena, two, &f);
+    const lwit::Status st = lwit::run_trunk(per_call, image.data(), arena.arena, two, &f);
     REQUIRE_MESSAGE(st.ok(), st.message);
     CHECK(counter.count() == 0);
   }
@@ -182,7 +194,7 @@ TEST_CASE("run_trunk: identical bits for 1, 2 and 3 threads; the arena plan hold
   // The plan is not loose (within 4 KiB of what is used), and less than needed fails cleanly.
   CHECK(lwit::kTrunkArenaBytes - arena.arena.high_water() <= 4096);
   lwit_test::TestArena small(arena.arena.high_water() - 4096);
-  const lwit::Status st = lwit::run_trunk(model().trunk, image.data(), small.arena, two, &f);
+  const lwit::Status st = lwit::run_trunk(per_call, image.data(), small.arena, two, &f);
   CHECK(st.code == lwit::StatusCode::kWorkspaceTooSmall);
 }
 

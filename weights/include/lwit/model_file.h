@@ -28,14 +28,22 @@ constexpr uint32_t kLayoutRowMajor = 0;  // exactly as in PyTorch
 // ceil(out / 32) * 32 * in * dtype size. The B operand of gemm_prepacked_b (kernels/gemm.h).
 constexpr uint32_t kLayoutFcPanels = 1;
 constexpr uint32_t kFcPanelRows = 32;
-const char* layout_name(uint32_t layout);  // "row-major", "fc-panels-32"; "reserved" otherwise
+// An f32 3x3 conv weight [out, in, 3, 3] as its Winograd F(4x4, 3x3) transform U = G g G^T:
+// exactly what winograd_transform_weights(kWinogradTileF4, in, out, w, u) writes
+// (kernels/winograd_conv3x3.h): kWinogradF4Points planes [out][in] (point xi = 6 r + c of
+// U), each followed by kWinogradF4PointPad zero floats; bytes = 36 * (out * in + 16) * 4.
+// Stored as a companion `<conv>.weight_wf4` of the row-major `<conv>.weight` (FORMAT.md).
+constexpr uint32_t kLayoutWinogradF4 = 2;
+constexpr uint32_t kWinogradF4Points = 36;
+constexpr uint32_t kWinogradF4PointPad = 16;
+const char* layout_name(uint32_t layout);  // "row-major", "fc-panels-32", "winograd-f4"; "reserved" otherwise
 
 struct TensorView {
   const char* name = nullptr;  // NUL-terminated, inside the file
   DType dtype = DType::kF32;
   uint32_t ndim = 0;
   uint32_t shape[4] = {0, 0, 0, 0};
-  uint32_t layout = 0;          // kLayoutRowMajor, kLayoutFcPanels, ... (FORMAT.md)
+  uint32_t layout = 0;          // kLayoutRowMajor, kLayoutFcPanels, kLayoutWinogradF4, ... (FORMAT.md)
   const void* data = nullptr;   // 64-byte aligned, inside the file
   uint64_t bytes = 0;           // as stored: numel x dtype size, or the layout's padded size
 
