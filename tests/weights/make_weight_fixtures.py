@@ -34,13 +34,19 @@ def small_tensors(vocab=VOCAB):
     # Layout 1 (FC panels): element (o, i) = 10 o + i, stored as one zero-padded panel.
     t["test.fc_panels"] = (10 * np.arange(5)[:, None] + np.arange(3)[None, :]).astype(np.float32)
     t["test.u8_4d"] = (np.arange(2 * 3 * 4 * 5) % 251).astype(np.uint8).reshape(2, 3, 4, 5)
+    # Layout 2 (Winograd F(4,3)): a 3x3 conv weight [2, 3, 3, 3] row-major and its companion,
+    # stored transformed as 36 planes of 2 x 3 + 16 floats.
+    w = ((np.arange(2 * 3 * 9) % 7) - 3).astype(np.float32).reshape(2, 3, 3, 3) * np.float32(0.375)
+    t["test.conv3x3.weight"] = w
+    t["test.conv3x3.weight_wf4"] = w
     return t
 
 
 def write(out_dir, name, tensors, meta=None):
     meta = meta or lwt_format.default_meta(len(VOCAB))
     path = out_dir / name
-    lwt_format.write_lwt(path, meta, tensors, layouts={"test.packed": 3, "test.fc_panels": 1})
+    lwt_format.write_lwt(path, meta, tensors, layouts={"test.packed": 3, "test.fc_panels": 1,
+                                                         "test.conv3x3.weight_wf4": 2})
     # The Python reader checks the writer's checksums: both sides agree on them.
     lwt_format.read_lwt(path)
     return path

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "kernels/winograd_conv3x3.h"
 #include "lwit/model_file.h"
 #include "lwit/sizes.h"
 #include "weight_file_buffer.h"
@@ -148,6 +149,22 @@ TEST_CASE("tensors of every dtype and rank read in place") {
   REQUIRE(t.bytes == 32 * 3 * sizeof(float));
   for (int i = 0; i < 3; ++i)
     for (int row = 0; row < 32; ++row) CHECK(t.f32()[i * 32 + row] == (row < 5 ? float(10 * row + i) : 0.0f));
+  // Layout 2: logical [2, 3, 3, 3], stored as the C++ F(4,3) transform of the row-major
+  // weight (36 planes of 2 x 3 floats + 16 zeros).
+  TensorView raw;
+  REQUIRE(o.model.require("test.conv3x3.weight", DType::kF32, {2, 3, 3, 3}, &raw).ok());
+  REQUIRE(o.model.require("test.conv3x3.weight_wf4", DType::kF32, {2, 3, 3, 3}, &t, lwit::kLayoutWinogradF4).ok());
+  CHECK(t.layout == lwit::kLayoutWinogradF4);
+  CHECK(t.numel() == 54);
+  REQUIRE(t.bytes == 36 * (2 * 3 + 16) * sizeof(float));
+  REQUIRE(t.bytes == sizeof(float) * lwit::winograd_weight_floats(lwit::kWinogradTileF4, 3, 2));
+  std::vector<float> u(t.bytes / sizeof(float), 0.0f);
+  REQUIRE(lwit::winograd_transform_weights(lwit::kWinogradTileF4, 3, 2, raw.f32(), u.data(),
+                                           lwit::serial_executor()).ok());
+  CHECK(std::memcmp(u.data(), t.data, t.bytes) == 0);
+  for (int xi = 0; xi < 36; ++xi)
+    for (int k = 6; k < 22; ++k) CHECK(t.f32()[xi * 22 + k] == 0.0f);
+  CHECK(t.f32()[0] == 0.0625f * raw.f32()[0]);  // U[0][0][0] = g[0][0] / 16
 }
 
 TEST_CASE("the table is sorted and tensor(i) agrees with find") {
@@ -188,6 +205,15 @@ TEST_CASE("require names the tensor and what differs") {
   s = o.model.require("test.fc_panels", DType::kF32, {5, 3}, nullptr);
   CHECK(std::string(s.message) ==
         "tensor test.fc_panels: layout 0 (row-major) expected, file has 1 (fc-panels-32)");
+  s = o.model.require("test.conv3x3.weight_wf4", DType::kF32, {2, 3, 3, 3}, nullptr);
+  CHECK(std::string(s.message) ==
+        "tensor test.conv3x3.weight_wf4: layout 0 (row-major) expected, file has 2 (winograd-f4)");
+  s = o.model.require("test.conv3x3.weight", DType::kF32, {2, 3, 3, 3}, nullptr, lwit::kLayoutWinogradF4);
+  CHECK(std::string(s.message) ==
+        "tensor test.conv3x3.weight: layout 2 (winograd-f4) expected, file has 0 (row-major)");
+  s = o.model.require("test.conv3x3.weight_wf4", DType::kF32, {3, 2, 3, 3}, nullptr, lwit::kLayoutWinogradF4);
+  CHECK(std::string(s.message) ==
+        "tensor test.conv3x3.weight_wf4: shape [3,2,3,3] expected, file has [2,3,3,3]");
   s = o.model.require("detector.backbone.body.conv1.bias", DType::kF32, {4}, nullptr, lwit::kLayoutFcPanels);
   CHECK(std::string(s.message) ==
         "tensor detector.backbone.body.conv1.bias: layout 1 (fc-panels-32) expected, file has 0 (row-major)");

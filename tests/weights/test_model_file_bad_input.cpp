@@ -308,6 +308,50 @@ TEST_CASE("layout 1 entries: 2 dims, bytes of whole 32-row panels") {
   }
 }
 
+TEST_CASE("layout 2 entries: f32 [out,in,3,3], bytes of 36 padded planes") {
+  const FileBuffer f = small_file();
+  auto mutated = [&](const char* name, std::size_t field, uint64_t v, bool wide = false) {
+    FileBuffer g = f;
+    const std::size_t e = g.entry_of(name);
+    if (wide) {
+      g.put_u64(e + field, v);
+    } else {
+      g.put_u32(e + field, uint32_t(v));
+    }
+    g.fix_table_crc();
+    return g;
+  };
+  const char* const kWf4 = "test.conv3x3.weight_wf4";  // f32 [2,3,3,3]: 36 x (6 + 16) x 4 bytes
+  REQUIRE(f.u64(f.entry_of(kWf4) + 96) == 3168);
+  expect_refused(mutated(kWf4, 96, 3164, true),
+                 "tensor test.conv3x3.weight_wf4: bytes is 3164, f32 [2,3,3,3] in layout winograd-f4 needs 3168");
+  expect_refused(mutated(kWf4, 108, 0), "tensor test.conv3x3.weight_wf4: bytes is 3168, f32 [2,3,3,3] needs 216");
+  expect_refused(mutated(kWf4, 72, 3), "bytes is 3168, f32 [3,3,3,3] in layout winograd-f4 needs 3600");
+  // [3, 2, 3, 3] has the same out x in: the same bytes are valid (require tells them apart).
+  {
+    FileBuffer g = mutated(kWf4, 72, 3);
+    g.put_u32(g.entry_of(kWf4) + 76, 2);
+    g.fix_table_crc();
+    CHECK(open(g).ok());
+  }
+  expect_refused(mutated(kWf4, 84, 2),
+                 "tensor test.conv3x3.weight_wf4: layout 2 (winograd-f4) needs an f32 [out,in,3,3], file has f32 [2,3,3,2]");
+  expect_refused(mutated(kWf4, 64, 3),  // i32: same element size
+                 "layout 2 (winograd-f4) needs an f32 [out,in,3,3], file has i32 [2,3,3,3]");
+  expect_refused(mutated("policy.adec.out.weight", 108, 2),
+                 "tensor policy.adec.out.weight: layout 2 (winograd-f4) needs an f32 [out,in,3,3], file has f32 [12,8]");
+  expect_refused(mutated("test.u8_4d", 108, 2), "needs an f32 [out,in,3,3], file has u8 [2,3,4,5]");
+  expect_refused(mutated("detector.backbone.body.conv1.weight", 108, 2),
+                 "needs an f32 [out,in,3,3], file has f32 [4,3,2,2]");
+  {
+    // numel x 4 = 2^57 x 36 fits 64 bits, the 36 planes of 2^57 + 16 floats do not.
+    FileBuffer g = mutated(kWf4, 72, 1u << 31);
+    g.put_u32(g.entry_of(kWf4) + 76, 1u << 26);
+    g.fix_table_crc();
+    expect_refused(g, "tensor test.conv3x3.weight_wf4: shape overflows 64 bits");
+  }
+}
+
 TEST_CASE("tensor names: NUL-terminated, printable, padded, strictly sorted") {
   const FileBuffer f = small_file();
   auto with_name = [&](uint32_t i, const char* bytes, std::size_t n) {
@@ -495,6 +539,11 @@ const char* open_invariant_violated(const ModelFile& m, const FileBuffer& f) {
     if (t.layout == lwit::kLayoutFcPanels) {  // whole panels of 32 rows (FORMAT.md layout 1)
       if (t.ndim != 2) return "layout 1 without 2 dims";
       if ((uint64_t{t.shape[0]} + 31) / 32 * 32 * t.shape[1] * lwit::dtype_size(t.dtype) != t.bytes) return "bytes";
+    } else if (t.layout == lwit::kLayoutWinogradF4) {  // 36 planes of out x in + 16 floats (layout 2)
+      if (t.dtype != lwit::DType::kF32 || t.ndim != 4 || t.shape[2] != 3 || t.shape[3] != 3) {
+        return "layout 2 not an f32 [out,in,3,3]";
+      }
+      if (36 * (uint64_t{t.shape[0]} * t.shape[1] + 16) * 4 != t.bytes) return "bytes";
     } else if (static_cast<uint64_t>(t.numel()) * lwit::dtype_size(t.dtype) != t.bytes) {
       return "bytes";
     }

@@ -1,7 +1,8 @@
 // A full converted model (seeded detector + policy through lwit-convert: the model_ref
 // fixture of tests/converter) opens with every checksum verified, and opening it and
 // binding tensors and words from it performs no heap allocation. Its box-head FC weights
-// are in layout 1, and the detector refuses them row-major.
+// are in layout 1, and the detector refuses them row-major; its Winograd F(4,3) companions
+// (layout 2) are bound when present and of the conv's shape, and may be absent.
 #include <doctest/doctest.h>
 
 #include <fstream>
@@ -104,4 +105,49 @@ TEST_CASE("the box head's FC weights are bound from layout 1 only; a row-major o
   CHECK(refused.code == lwit::StatusCode::kBadModel);
   CHECK(std::string(refused.message) == std::string("tensor ") + kFc6 +
                                             ": layout 1 (fc-panels-32) expected, file has 0 (row-major)");
+}
+
+TEST_CASE("the Winograd F(4,3) companions: bound when present, absent is fine, mis-shaped refused by name") {
+  const std::string dir = std::string(LWIT_FIXTURES_DIR) + "/model/";
+  lwit_test::FileBuffer file = lwit_test::read_file(dir + "model.lwt");
+  REQUIRE_MESSAGE(!file.empty(), "missing fixture ", dir, "model.lwt (setup test fixtures_model)");
+  lwit::OpenOptions fast;
+  fast.verify_data_checksums = false;
+  std::unique_ptr<lwit::DetectorWeights> weights(new lwit::DetectorWeights);
+  auto bind = [&](lwit_test::FileBuffer& f) {
+    lwit::ModelFile model;
+    const lwit::Status opened = model.open(f.data(), f.size(), fast);
+    REQUIRE_MESSAGE(opened.ok(), opened.message);
+    return lwit::bind_detector(model, weights.get());
+  };
+  const char* const kConv = "detector.backbone.body.layer3.2.conv2";
+  const char* const kWf4 = "detector.backbone.body.layer3.2.conv2.weight_wf4";
+  const lwit::Status good = bind(file);
+  REQUIRE_MESSAGE(good.ok(), good.message);
+  const lwit::ConvWeights& conv2 = weights->trunk.backbone.blocks[3 + 4 + 2].conv2;
+  const std::size_t e = file.entry_of(kWf4);
+  REQUIRE(file.u32(e + 108) == lwit::kLayoutWinogradF4);
+  CHECK(conv2.winograd_f4 == reinterpret_cast<const float*>(file.data() + file.u64(e + 88)));
+  CHECK(weights->trunk.fpn.layer[2].winograd_f4 != nullptr);
+  CHECK(weights->trunk.fpn.layer[3].winograd_f4 == nullptr);  // the 10x10 level runs conv2d
+
+  // [128, 512, 3, 3] stores the same bytes as [256, 256, 3, 3]: it opens, binding refuses it.
+  file.put_u32(e + 72, 128);
+  file.put_u32(e + 76, 512);
+  file.fix_table_crc();
+  const lwit::Status refused = bind(file);
+  CHECK(refused.code == lwit::StatusCode::kBadModel);
+  CHECK(std::string(refused.message) ==
+        std::string("tensor ") + kWf4 + ": shape [256,256,3,3] expected, file has [128,512,3,3]");
+
+  // Renamed out of the way (a name the detector does not look up, still sorted: '5' < '_'),
+  // the companion is absent: the conv binds without it (per-call transform).
+  file.put_u32(e + 72, 256);
+  file.put_u32(e + 76, 256);
+  file.data()[e + std::string(kConv).size() + 7] = '5';  // ".weight_wf4" -> ".weight5wf4"
+  file.fix_table_crc();
+  const lwit::Status without = bind(file);
+  REQUIRE_MESSAGE(without.ok(), without.message);
+  CHECK(weights->trunk.backbone.blocks[3 + 4 + 2].conv2.winograd_f4 == nullptr);
+  CHECK(weights->trunk.backbone.blocks[3 + 4 + 1].conv2.winograd_f4 != nullptr);
 }
