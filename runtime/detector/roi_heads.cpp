@@ -134,21 +134,9 @@ Status make_channels_last_pyramid(const FpnFeatures& features, Arena& arena, Exe
       const int l = int(item / 8), part = int(item % 8);
       const int h = features.height[l], w = features.width[l];
       const int y0 = h * part / 8, y1 = h * (part + 1) / 8;
-      // Rows y0..y1 of every channel -> rows y0..y1 channels-last (a sub-block transpose),
-      // kTransposeRun pixels at a time: each channel's run is one cache line read whole,
-      // and the run's channel vectors (16 KB) are written whole before the next run.
-      constexpr int kTransposeRun = 16;
-      for (int y = y0; y < y1; ++y) {
-        for (int x0 = 0; x0 < w; x0 += kTransposeRun) {
-          const int run = w - x0 < kTransposeRun ? w - x0 : kTransposeRun;
-          float* o = out->level[l] + (std::size_t(y) * w + x0) * kFpnChannels;
-          const float* in = features.level[l] + std::size_t(y) * w + x0;
-          for (int c = 0; c < kFpnChannels; ++c) {
-            const float* row = in + std::size_t(c) * h * w;
-            for (int x = 0; x < run; ++x) o[std::size_t(x) * kFpnChannels + c] = row[x];
-          }
-        }
-      }
+      // Rows y0..y1 of every channel -> rows y0..y1 channels-last (a sub-block transpose).
+      roi_align_channels_last(features.level[l], kFpnChannels, long(h) * w, long(y0) * w, long(y1) * w,
+                              out->level[l]);
     }
   });
   return Status::Ok();

@@ -3,6 +3,9 @@
 #include <algorithm>
 
 #include "kernels/dispatch.h"
+#if defined(__x86_64__) && defined(__GNUC__)
+#include "kernels/x86/roi_align_hwc_x86.h"
+#endif
 
 // GCC's -O3 unroll-and-jam fuses two samples of the channels-last body's sample loop and
 // leaves the channel loop scalar; without it the channel loop vectorises (4-8x faster).
@@ -16,48 +19,66 @@
 namespace lwit {
 namespace {
 
-// pre_calc_for_bilinear_interpolate of torchvision's roi_align_common.h.
+// One coordinate of the sampling grid along one axis, as torchvision's
+// pre_calc_for_bilinear_interpolate (roi_align_common.h) treats it: inside [-1, size] or
+// not, then clamped, its two neighbours and their weights (w_low = 1 - frac, w_high = frac).
+struct AxisSample {
+  bool inside;
+  int low, high;
+  float w_low, w_high;
+};
+
+AxisSample axis_sample(float start, float bin, int p, int i, int grid, int size) {
+  float v = start + p * bin + float(i + .5f) * bin / float(grid);
+  AxisSample a{v >= -1.0f && v <= size, 0, 0, 0.0f, 0.0f};
+  if (!a.inside) return a;
+  if (v <= 0) v = 0;
+  a.low = int(v);
+  if (a.low >= size - 1) {
+    a.high = a.low = size - 1;
+    v = float(a.low);
+  } else {
+    a.high = a.low + 1;
+  }
+  a.w_high = v - a.low;
+  a.w_low = 1.0f - a.w_high;
+  return a;
+}
+
+// The region's samples in torchvision's order (ph, pw, iy, ix). A sample's y and x parts
+// are separable: each x coordinate is computed once per chunk of kAxisChunk (not once per
+// sample), each y coordinate once per grid row; a sample combines them with torchvision's
+// products (w = hy hx, hy lx, ly hx, ly lx), so the table is the same bit for bit.
 void compute_samples(const RoiAlignShape& s, float start_h, float start_w, float bin_h,
                      float bin_w, RoiAlignSample* samples) {
-  const int grid = s.sampling_ratio;
-  int index = 0;
-  for (int ph = 0; ph < s.pooled_h; ++ph) {
-    for (int pw = 0; pw < s.pooled_w; ++pw) {
+  constexpr int kAxisChunk = 64;
+  const int grid = s.sampling_ratio, columns = s.pooled_w * grid;
+  AxisSample xs[kAxisChunk];
+  for (int j0 = 0; j0 < columns; j0 += kAxisChunk) {
+    const int j1 = columns - j0 < kAxisChunk ? columns : j0 + kAxisChunk;
+    for (int j = j0; j < j1; ++j) {
+      xs[j - j0] = axis_sample(start_w, bin_w, j / grid, j % grid, grid, s.width);
+    }
+    for (int ph = 0; ph < s.pooled_h; ++ph) {
       for (int iy = 0; iy < grid; ++iy) {
-        const float yy = start_h + ph * bin_h + float(iy + .5f) * bin_h / float(grid);
-        for (int ix = 0; ix < grid; ++ix) {
-          const float xx = start_w + pw * bin_w + float(ix + .5f) * bin_w / float(grid);
-          RoiAlignSample& out = samples[index++];
-          float y = yy, x = xx;
-          if (!(y >= -1.0f && y <= s.height && x >= -1.0f && x <= s.width)) {
+        const AxisSample y = axis_sample(start_h, bin_h, ph, iy, grid, s.height);
+        const long row = static_cast<long>(ph) * s.pooled_w;
+        for (int j = j0; j < j1; ++j) {
+          const int pw = j / grid, ix = j % grid;
+          RoiAlignSample& out = samples[((row + pw) * grid + iy) * grid + ix];
+          const AxisSample& x = xs[j - j0];
+          if (!(y.inside && x.inside)) {
             out = RoiAlignSample{{0, 0, 0, 0}, {0.0f, 0.0f, 0.0f, 0.0f}};
             continue;
           }
-          if (y <= 0) y = 0;
-          if (x <= 0) x = 0;
-          int y_low = int(y), x_low = int(x), y_high, x_high;
-          if (y_low >= s.height - 1) {
-            y_high = y_low = s.height - 1;
-            y = float(y_low);
-          } else {
-            y_high = y_low + 1;
-          }
-          if (x_low >= s.width - 1) {
-            x_high = x_low = s.width - 1;
-            x = float(x_low);
-          } else {
-            x_high = x_low + 1;
-          }
-          const float ly = y - y_low, lx = x - x_low;
-          const float hy = 1.0f - ly, hx = 1.0f - lx;
-          out.pos[0] = y_low * s.width + x_low;
-          out.pos[1] = y_low * s.width + x_high;
-          out.pos[2] = y_high * s.width + x_low;
-          out.pos[3] = y_high * s.width + x_high;
-          out.w[0] = hy * hx;
-          out.w[1] = hy * lx;
-          out.w[2] = ly * hx;
-          out.w[3] = ly * lx;
+          out.pos[0] = y.low * s.width + x.low;
+          out.pos[1] = y.low * s.width + x.high;
+          out.pos[2] = y.high * s.width + x.low;
+          out.pos[3] = y.high * s.width + x.high;
+          out.w[0] = y.w_low * x.w_low;
+          out.w[1] = y.w_low * x.w_high;
+          out.w[2] = y.w_high * x.w_low;
+          out.w[3] = y.w_high * x.w_high;
         }
       }
     }
@@ -173,18 +194,25 @@ void hwc_region_plain(const RoiAlignSample* samples, int per_bin, int bins, floa
   hwc_region(samples, per_bin, bins, count, feature, channels, out);
 }
 
-// Copies of the same C++ for the AVX2 and AVX-512 vector widths (flatten: the block is
-// inlined into each); chosen with the dense kernels' body (kernels::active_isa()).
-#if defined(__x86_64__) && defined(__GNUC__)
-__attribute__((target("avx2"), flatten)) void hwc_region_avx2(
-    const RoiAlignSample* samples, int per_bin, int bins, float count, const float* feature,
-    int channels, float* out) {
-  hwc_region(samples, per_bin, bins, count, feature, channels, out);
+// Plain channels c0.. of a region (the x86 bodies' remainder), one at a time.
+void hwc_region_tail(const RoiAlignSample* samples, int per_bin, int bins, float count,
+                     const float* feature, int channels, int c0, float* out) {
+  for (; c0 < channels; ++c0) hwc_block<1>(samples, per_bin, bins, count, feature, channels, c0, out);
 }
-__attribute__((target("avx512f"), flatten)) void hwc_region_avx512(
-    const RoiAlignSample* samples, int per_bin, int bins, float count, const float* feature,
-    int channels, float* out) {
-  hwc_region(samples, per_bin, bins, count, feature, channels, out);
+
+// The AVX2 and AVX-512 bodies (intrinsics: kernels/x86/roi_align_hwc_x86.h) take whole
+// vectors of channels, the plain code the rest; chosen with the dense kernels' body
+// (kernels::active_isa()).
+#if defined(__x86_64__) && defined(__GNUC__)
+void hwc_region_avx2(const RoiAlignSample* samples, int per_bin, int bins, float count,
+                     const float* feature, int channels, float* out) {
+  const int done = roi_align_x86::avx2::region(samples, per_bin, bins, count, feature, channels, out);
+  hwc_region_tail(samples, per_bin, bins, count, feature, channels, done, out);
+}
+void hwc_region_avx512(const RoiAlignSample* samples, int per_bin, int bins, float count,
+                       const float* feature, int channels, float* out) {
+  const int done = roi_align_x86::avx512::region(samples, per_bin, bins, count, feature, channels, out);
+  hwc_region_tail(samples, per_bin, bins, count, feature, channels, done, out);
 }
 #endif
 
@@ -202,6 +230,36 @@ HwcRegionFn hwc_region_body() {
 }
 
 }  // namespace
+
+namespace {
+
+// The plain copy: runs of kRun pixels, each channel's run one cache line read whole, the
+// run's channel vectors written whole before the next run.
+void channels_last_plain(const float* chw, int channels, long plane, long p0, long p1, int c0,
+                         float* hwc) {
+  constexpr long kRun = 16;
+  for (long x0 = p0; x0 < p1; x0 += kRun) {
+    const long run = p1 - x0 < kRun ? p1 - x0 : kRun;
+    float* o = hwc + x0 * channels;
+    for (int c = c0; c < channels; ++c) {
+      const float* row = chw + c * plane + x0;
+      for (long x = 0; x < run; ++x) o[x * channels + c] = row[x];
+    }
+  }
+}
+
+}  // namespace
+
+void roi_align_channels_last(const float* chw, int channels, long plane, long p0, long p1,
+                             float* hwc) {
+  int done = 0;
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (kernels::active_isa() == kernels::Isa::kAvx512) {
+    done = roi_align_x86::avx512::channels_last(chw, channels, plane, p0, p1, hwc);
+  }
+#endif
+  if (done < channels) channels_last_plain(chw, channels, plane, p0, p1, done, hwc);
+}
 
 void roi_align_hwc(const RoiAlignShape& s, const float* feature_hwc, const float box[4],
                    RoiAlignSample* samples, float* out) {

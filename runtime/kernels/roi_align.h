@@ -41,4 +41,10 @@ void roi_align(const RoiAlignShape& shape, const float* feature, const float box
 void roi_align_hwc(const RoiAlignShape& shape, const float* feature_hwc, const float box[4],
                    RoiAlignSample* samples, float* out);
 
+// The channels-last copy roi_align_hwc() reads: hwc[p * channels + c] = chw[c * plane + p]
+// for the pixels p in [p0, p1) of each channel plane (plane = height * width); a copy, no
+// arithmetic (16 x 16 register transposes with AVX-512).
+void roi_align_channels_last(const float* chw, int channels, long plane, long p0, long p1,
+                             float* hwc);
+
 }  // namespace lwit

@@ -97,10 +97,12 @@ std::vector<int64_t> naive_nms(const std::vector<Box4>& boxes, const std::vector
 
 TEST_CASE("roi_align (CHW and channels-last bodies) equals the naive reference bit for bit") {
   std::mt19937 rng(7);
-  // 5: the channels-last body's one-channel remainder only; 133: two 64-channel passes and
-  // a remainder. Every compiled copy of the channels-last body (plain, AVX2, AVX-512).
+  // 5: the channels-last body's one-channel remainder only; 83: a 64-channel pass, a
+  // 16-channel pass and a remainder; 133: two 64-channel passes and a remainder. Every
+  // compiled copy of the channels-last body (plain, AVX2, AVX-512). Pooled 14 at ratio 5
+  // (70 sample columns) builds the sample table in two chunks of x coordinates.
   const lwit::kernels::Isa initial = lwit::kernels::active_isa();
-  for (int channels : {5, 133}) {
+  for (int channels : {5, 83, 133}) {
     for (int level = 0; level < 4; ++level) {
       const int size = 80 >> level;
       const std::vector<float> feature = random_vector(rng, std::size_t(channels) * size * size);
@@ -109,8 +111,9 @@ TEST_CASE("roi_align (CHW and channels-last bodies) equals the naive reference b
         for (int p = 0; p < size * size; ++p) hwc[std::size_t(p) * channels + c] = feature[std::size_t(c) * size * size + p];
       for (int pooled : {7, 14}) {
         for (bool aligned : {false, true}) {
-          for (int ratio : {1, 2, 3}) {
-            if (channels > 5 && ratio == 3) continue;  // keeps the test fast; 5 covers it
+          for (int ratio : {1, 2, 3, 5}) {
+            if (channels > 5 && ratio >= 3) continue;  // keeps the test fast; 5 covers it
+            if (ratio == 5 && pooled != 14) continue;
             lwit::RoiAlignShape s;
             s.channels = channels;
             s.height = s.width = size;
@@ -149,6 +152,35 @@ TEST_CASE("roi_align (CHW and channels-last bodies) equals the naive reference b
           }
         }
       }
+    }
+  }
+}
+
+TEST_CASE("roi_align_channels_last is the transposed copy on every body") {
+  std::mt19937 rng(11);
+  const lwit::kernels::Isa initial = lwit::kernels::active_isa();
+  // 16 and 256: whole vectors; 37: two 16-channel blocks and a remainder. Pixel ranges
+  // start and end off any vector boundary.
+  for (int channels : {16, 37, 256}) {
+    const int height = 9, width = 13, plane = height * width;
+    const std::vector<float> chw = random_vector(rng, std::size_t(channels) * plane);
+    for (const std::array<int, 2>& range : std::vector<std::array<int, 2>>{{0, plane}, {5, 6}, {3, 100}, {17, 50}}) {
+      std::vector<float> want(chw.size(), -1.0f);
+      for (int p = range[0]; p < range[1]; ++p)
+        for (int c = 0; c < channels; ++c) want[std::size_t(p) * channels + c] = chw[std::size_t(c) * plane + p];
+      for (lwit::kernels::Isa isa : kAllIsas) {
+        if (!lwit::kernels::set_isa(isa)) continue;
+        std::vector<float> got(chw.size(), -1.0f);
+        {
+          lwit_test::AllocationCounter counter;
+          lwit::roi_align_channels_last(chw.data(), channels, plane, range[0], range[1], got.data());
+          CHECK(counter.count() == 0);
+        }
+        INFO("body " << lwit::kernels::isa_name(isa) << " channels " << channels << " pixels " << range[0] << ".."
+                     << range[1]);
+        CHECK(std::memcmp(got.data(), want.data(), got.size() * sizeof(float)) == 0);
+      }
+      lwit::kernels::set_isa(initial);
     }
   }
 }

@@ -1,0 +1,292 @@
+// The AVX2 and AVX-512 bodies of roi_align_hwc() and of the channels-last copy, included
+// by kernels/roi_align.cpp only (x86-64 GCC/Clang; each body compiled for its ISA with a
+// target pragma, run only when kernels::active_isa() says the CPU has it). Built with
+// -ffp-contract=off: every multiply and add below rounds on its own, in the plain
+// body's order, so all bodies give the same bits.
+//
+// A body takes whole vectors of channels and returns how many it did; the plain code
+// does the remainder. Per region and per block of kVectors vectors of channels, the bins
+// go in groups of one vector's width: each bin's channel vectors accumulate in registers
+// (acc = 0; per sample acc += ((w0 v0 + w1 v1) + w2 v2) + w3 v3; then acc / count), land
+// in a small bins x channels tile, and the tile is transposed in registers and stored
+// into the [channels, bins] output, masked for the last, partial group.
+#pragma once
+
+#include <immintrin.h>
+
+#include "kernels/roi_align.h"
+
+namespace lwit {
+namespace roi_align_x86 {
+
+// GCC 12's shuffle intrinsics start from _mm512_undefined_ps(), which -Wmaybe-uninitialized
+// reports as used uninitialized (GCC bug 105593, fixed in 13): a false positive.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC push_options
+#pragma GCC target("avx512f")
+
+namespace avx512 {
+
+constexpr int kLanes = 16;
+
+// r[i][j] -> r[j][i] for a 16 x 16 block.
+inline void transpose(__m512 r[16]) {
+  __m512 t[16];
+  for (int i = 0; i < 8; ++i) {
+    t[2 * i] = _mm512_unpacklo_ps(r[2 * i], r[2 * i + 1]);
+    t[2 * i + 1] = _mm512_unpackhi_ps(r[2 * i], r[2 * i + 1]);
+  }
+  // u[4g + k], 128-bit lane l: rows 4g..4g+3 of column 4l + k.
+  __m512 u[16];
+  for (int g = 0; g < 4; ++g) {
+    const __m512d a = _mm512_castps_pd(t[4 * g]), b = _mm512_castps_pd(t[4 * g + 1]);
+    const __m512d c = _mm512_castps_pd(t[4 * g + 2]), d = _mm512_castps_pd(t[4 * g + 3]);
+    u[4 * g] = _mm512_castpd_ps(_mm512_unpacklo_pd(a, c));
+    u[4 * g + 1] = _mm512_castpd_ps(_mm512_unpackhi_pd(a, c));
+    u[4 * g + 2] = _mm512_castpd_ps(_mm512_unpacklo_pd(b, d));
+    u[4 * g + 3] = _mm512_castpd_ps(_mm512_unpackhi_pd(b, d));
+  }
+  // Column 4l + k gathers lane l of u[k], u[4 + k], u[8 + k], u[12 + k].
+  for (int k = 0; k < 4; ++k) {
+    const __m512 v0 = _mm512_shuffle_f32x4(u[k], u[4 + k], 0x44);
+    const __m512 v1 = _mm512_shuffle_f32x4(u[k], u[4 + k], 0xEE);
+    const __m512 v2 = _mm512_shuffle_f32x4(u[8 + k], u[12 + k], 0x44);
+    const __m512 v3 = _mm512_shuffle_f32x4(u[8 + k], u[12 + k], 0xEE);
+    r[k] = _mm512_shuffle_f32x4(v0, v2, 0x88);
+    r[4 + k] = _mm512_shuffle_f32x4(v0, v2, 0xDD);
+    r[8 + k] = _mm512_shuffle_f32x4(v1, v3, 0x88);
+    r[12 + k] = _mm512_shuffle_f32x4(v1, v3, 0xDD);
+  }
+}
+
+// dst[0..n) = src[0..n): the 64-byte lines wholly inside dst with streaming stores (no
+// read for ownership, no cache pollution: the box head's pooled rows are tens of MB).
+inline void stream_copy(const float* src, float* dst, long n) {
+  long head = long((64 - (reinterpret_cast<unsigned long>(dst) & 63)) & 63) / 4;
+  if (head > n) head = n;
+  if (head > 0) _mm512_mask_storeu_ps(dst, __mmask16((1u << head) - 1u), _mm512_loadu_ps(src));
+  long i = head;
+  for (; i + kLanes <= n; i += kLanes) _mm512_stream_ps(dst + i, _mm512_loadu_ps(src + i));
+  if (i < n) {
+    const __mmask16 tail = __mmask16((1u << (n - i)) - 1u);
+    _mm512_mask_storeu_ps(dst + i, tail, _mm512_maskz_loadu_ps(tail, src + i));
+  }
+}
+
+// Channels c0 .. c0 + 16 kVectors of one region, into `slab` ([16 kVectors, bins]: the
+// output's rows of these channels, contiguous).
+template <int kVectors>
+inline void region_block(const RoiAlignSample* samples, int per_bin, int bins, float count,
+                         const float* feature, long channels, int c0, float* slab) {
+  constexpr int kWidth = kVectors * kLanes;
+  alignas(64) float tile[kLanes * kWidth];
+  // x / count == x * (1 / count) exactly when count is a power of two.
+  const bool exact_reciprocal = (per_bin & (per_bin - 1)) == 0;
+  const __m512 divisor = _mm512_set1_ps(count), reciprocal = _mm512_set1_ps(1.0f / count);
+  const RoiAlignSample* sample = samples;
+  const float* base = feature + c0;
+  for (int b0 = 0; b0 < bins; b0 += kLanes) {
+    const int group = bins - b0 < kLanes ? bins - b0 : kLanes;
+    for (int b = 0; b < group; ++b) {
+      __m512 acc[kVectors];
+      for (int v = 0; v < kVectors; ++v) acc[v] = _mm512_setzero_ps();
+      for (int k = 0; k < per_bin; ++k, ++sample) {
+        const float* p0 = base + sample->pos[0] * channels;
+        const float* p1 = base + sample->pos[1] * channels;
+        const float* p2 = base + sample->pos[2] * channels;
+        const float* p3 = base + sample->pos[3] * channels;
+        const __m512 w0 = _mm512_set1_ps(sample->w[0]), w1 = _mm512_set1_ps(sample->w[1]);
+        const __m512 w2 = _mm512_set1_ps(sample->w[2]), w3 = _mm512_set1_ps(sample->w[3]);
+        for (int v = 0; v < kVectors; ++v) {
+          __m512 s = _mm512_mul_ps(w0, _mm512_loadu_ps(p0 + v * kLanes));
+          s = _mm512_add_ps(s, _mm512_mul_ps(w1, _mm512_loadu_ps(p1 + v * kLanes)));
+          s = _mm512_add_ps(s, _mm512_mul_ps(w2, _mm512_loadu_ps(p2 + v * kLanes)));
+          s = _mm512_add_ps(s, _mm512_mul_ps(w3, _mm512_loadu_ps(p3 + v * kLanes)));
+          acc[v] = _mm512_add_ps(acc[v], s);
+        }
+      }
+      for (int v = 0; v < kVectors; ++v) {
+        const __m512 mean = exact_reciprocal ? _mm512_mul_ps(acc[v], reciprocal)
+                                             : _mm512_div_ps(acc[v], divisor);
+        _mm512_store_ps(tile + b * kWidth + v * kLanes, mean);
+      }
+    }
+    const __mmask16 mask = __mmask16((1u << group) - 1u);
+    for (int v = 0; v < kVectors; ++v) {
+      __m512 r[kLanes];
+      for (int b = 0; b < kLanes; ++b) {
+        r[b] = b < group ? _mm512_load_ps(tile + b * kWidth + v * kLanes) : _mm512_setzero_ps();
+      }
+      transpose(r);
+      float* o = slab + static_cast<long>(v * kLanes) * bins + b0;
+      for (int c = 0; c < kLanes; ++c) _mm512_mask_storeu_ps(o + static_cast<long>(c) * bins, mask, r[c]);
+    }
+  }
+}
+
+// Blocks of kVectors vectors of channels from c0 on; returns the first channel not done.
+// Up to kStagedBins bins, a block's rows are put together in a buffer and streamed out.
+template <int kVectors>
+inline int region_blocks(const RoiAlignSample* samples, int per_bin, int bins, float count,
+                         const float* feature, int channels, int c0, float* out) {
+  constexpr int kWidth = kVectors * kLanes, kStagedBins = 64;
+  alignas(64) float staged[kWidth * kStagedBins];
+  for (; c0 + kWidth <= channels; c0 += kWidth) {
+    float* rows = out + static_cast<long>(c0) * bins;
+    if (bins > kStagedBins) {
+      region_block<kVectors>(samples, per_bin, bins, count, feature, channels, c0, rows);
+    } else {
+      region_block<kVectors>(samples, per_bin, bins, count, feature, channels, c0, staged);
+      stream_copy(staged, rows, long(kWidth) * bins);
+    }
+  }
+  return c0;
+}
+
+// hwc[p][c] = chw[c][p] for pixels [p0, p1) and whole 16-channel blocks, 16 x 16 at a
+// time (masked for a last, partial pixel block); returns the channels done.
+inline int channels_last(const float* chw, int channels, long plane, long p0, long p1, float* hwc) {
+  const int blocks = channels / kLanes * kLanes;
+  for (long p = p0; p < p1; p += kLanes) {
+    const int n = p1 - p < kLanes ? int(p1 - p) : kLanes;
+    const __mmask16 mask = __mmask16((1u << n) - 1u);
+    for (int c = 0; c < blocks; c += kLanes) {
+      __m512 r[kLanes];
+      for (int i = 0; i < kLanes; ++i) r[i] = _mm512_maskz_loadu_ps(mask, chw + (c + i) * plane + p);
+      transpose(r);
+      for (int j = 0; j < n; ++j) _mm512_storeu_ps(hwc + (p + j) * channels + c, r[j]);
+    }
+  }
+  return blocks;
+}
+
+inline int region(const RoiAlignSample* samples, int per_bin, int bins, float count,
+                  const float* feature, int channels, float* out) {
+  int c0 = region_blocks<4>(samples, per_bin, bins, count, feature, channels, 0, out);
+  c0 = region_blocks<1>(samples, per_bin, bins, count, feature, channels, c0, out);
+  _mm_sfence();  // the streaming stores are visible before the caller reports done
+  return c0;
+}
+
+}  // namespace avx512
+
+#pragma GCC pop_options
+
+#pragma GCC push_options
+#pragma GCC target("avx2")
+
+namespace avx2 {
+
+constexpr int kLanes = 8;
+
+// r[i][j] -> r[j][i] for an 8 x 8 block.
+inline void transpose(__m256 r[8]) {
+  __m256 t[8], u[8];
+  for (int i = 0; i < 4; ++i) {
+    t[2 * i] = _mm256_unpacklo_ps(r[2 * i], r[2 * i + 1]);
+    t[2 * i + 1] = _mm256_unpackhi_ps(r[2 * i], r[2 * i + 1]);
+  }
+  // u[4g + k], 128-bit lane l: rows 4g..4g+3 of column 4l + k.
+  for (int g = 0; g < 2; ++g) {
+    u[4 * g] = _mm256_shuffle_ps(t[4 * g], t[4 * g + 2], 0x44);
+    u[4 * g + 1] = _mm256_shuffle_ps(t[4 * g], t[4 * g + 2], 0xEE);
+    u[4 * g + 2] = _mm256_shuffle_ps(t[4 * g + 1], t[4 * g + 3], 0x44);
+    u[4 * g + 3] = _mm256_shuffle_ps(t[4 * g + 1], t[4 * g + 3], 0xEE);
+  }
+  for (int k = 0; k < 4; ++k) {
+    r[k] = _mm256_permute2f128_ps(u[k], u[4 + k], 0x20);
+    r[4 + k] = _mm256_permute2f128_ps(u[k], u[4 + k], 0x31);
+  }
+}
+
+// As avx512::stream_copy, with 32-byte streaming stores.
+inline void stream_copy(const float* src, float* dst, long n) {
+  long i = 0;
+  for (; i < n && (reinterpret_cast<unsigned long>(dst + i) & 31) != 0; ++i) dst[i] = src[i];
+  for (; i + kLanes <= n; i += kLanes) _mm256_stream_ps(dst + i, _mm256_loadu_ps(src + i));
+  for (; i < n; ++i) dst[i] = src[i];
+}
+
+// As avx512::region_block, 8 lanes.
+template <int kVectors>
+inline void region_block(const RoiAlignSample* samples, int per_bin, int bins, float count,
+                         const float* feature, long channels, int c0, float* slab) {
+  constexpr int kWidth = kVectors * kLanes;
+  alignas(32) float tile[kLanes * kWidth];
+  const bool exact_reciprocal = (per_bin & (per_bin - 1)) == 0;
+  const __m256 divisor = _mm256_set1_ps(count), reciprocal = _mm256_set1_ps(1.0f / count);
+  const RoiAlignSample* sample = samples;
+  const float* base = feature + c0;
+  for (int b0 = 0; b0 < bins; b0 += kLanes) {
+    const int group = bins - b0 < kLanes ? bins - b0 : kLanes;
+    for (int b = 0; b < group; ++b) {
+      __m256 acc[kVectors];
+      for (int v = 0; v < kVectors; ++v) acc[v] = _mm256_setzero_ps();
+      for (int k = 0; k < per_bin; ++k, ++sample) {
+        const float* p0 = base + sample->pos[0] * channels;
+        const float* p1 = base + sample->pos[1] * channels;
+        const float* p2 = base + sample->pos[2] * channels;
+        const float* p3 = base + sample->pos[3] * channels;
+        const __m256 w0 = _mm256_set1_ps(sample->w[0]), w1 = _mm256_set1_ps(sample->w[1]);
+        const __m256 w2 = _mm256_set1_ps(sample->w[2]), w3 = _mm256_set1_ps(sample->w[3]);
+        for (int v = 0; v < kVectors; ++v) {
+          __m256 s = _mm256_mul_ps(w0, _mm256_loadu_ps(p0 + v * kLanes));
+          s = _mm256_add_ps(s, _mm256_mul_ps(w1, _mm256_loadu_ps(p1 + v * kLanes)));
+          s = _mm256_add_ps(s, _mm256_mul_ps(w2, _mm256_loadu_ps(p2 + v * kLanes)));
+          s = _mm256_add_ps(s, _mm256_mul_ps(w3, _mm256_loadu_ps(p3 + v * kLanes)));
+          acc[v] = _mm256_add_ps(acc[v], s);
+        }
+      }
+      for (int v = 0; v < kVectors; ++v) {
+        const __m256 mean = exact_reciprocal ? _mm256_mul_ps(acc[v], reciprocal)
+                                             : _mm256_div_ps(acc[v], divisor);
+        _mm256_store_ps(tile + b * kWidth + v * kLanes, mean);
+      }
+    }
+    const __m256i mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(group), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+    for (int v = 0; v < kVectors; ++v) {
+      __m256 r[kLanes];
+      for (int b = 0; b < kLanes; ++b) {
+        r[b] = b < group ? _mm256_load_ps(tile + b * kWidth + v * kLanes) : _mm256_setzero_ps();
+      }
+      transpose(r);
+      float* o = slab + static_cast<long>(v * kLanes) * bins + b0;
+      for (int c = 0; c < kLanes; ++c) _mm256_maskstore_ps(o + static_cast<long>(c) * bins, mask, r[c]);
+    }
+  }
+}
+
+template <int kVectors>
+inline int region_blocks(const RoiAlignSample* samples, int per_bin, int bins, float count,
+                         const float* feature, int channels, int c0, float* out) {
+  constexpr int kWidth = kVectors * kLanes, kStagedBins = 64;
+  alignas(32) float staged[kWidth * kStagedBins];
+  for (; c0 + kWidth <= channels; c0 += kWidth) {
+    float* rows = out + static_cast<long>(c0) * bins;
+    if (bins > kStagedBins) {
+      region_block<kVectors>(samples, per_bin, bins, count, feature, channels, c0, rows);
+    } else {
+      region_block<kVectors>(samples, per_bin, bins, count, feature, channels, c0, staged);
+      stream_copy(staged, rows, long(kWidth) * bins);
+    }
+  }
+  return c0;
+}
+
+// As avx512::region: 64-channel blocks (8 accumulators of the 16 ymm), then 8-channel ones.
+inline int region(const RoiAlignSample* samples, int per_bin, int bins, float count,
+                  const float* feature, int channels, float* out) {
+  int c0 = region_blocks<8>(samples, per_bin, bins, count, feature, channels, 0, out);
+  c0 = region_blocks<1>(samples, per_bin, bins, count, feature, channels, c0, out);
+  _mm_sfence();
+  return c0;
+}
+
+}  // namespace avx2
+
+#pragma GCC pop_options
+#pragma GCC diagnostic pop
+
+}  // namespace roi_align_x86
+}  // namespace lwit
