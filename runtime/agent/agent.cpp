@@ -36,33 +36,73 @@ uint8_t* align_ptr(void* p) {
   return reinterpret_cast<uint8_t*>((a + kAlignment - 1) / kAlignment * kAlignment);
 }
 
-// Side views in SPEC order; each lane detects kSideViews / kLanes of them, one at a time.
+// Side views in SPEC order (the serial layout detects them in this order).
 constexpr int kSideViews[] = {kLeft, kRight, kUp, kDown};
-constexpr int kViewsPerLane = 4 / agent_plan::kLanes;
-static_assert(kViewsPerLane * agent_plan::kLanes == 4, "the lanes split the side views evenly");
 
-// One lane's work: its side views on the serial executor (the lane is one thread of the
-// caller's executor), in its own arena.
+// The concurrent layout's lanes (agent_plan.h): the views' detections and statuses, what
+// phase 2 continues from (the center's and down's proposals, down's arena), each lane's
+// memory use.
 struct Lanes {
   const DetectorWeights* weights;
   const uint8_t* const* frames;
   ViewDetections* views;
+  DetectorContext* center;
   uint8_t* scratch;
+  int phase;
+  ViewProposals center_proposals, down_proposals;
+  Arena down_arena;  // lane 1's, down's proposals at its start
   Status status[agent_plan::kLanes];
-  std::size_t high_water[agent_plan::kLanes];
+  std::size_t high_water[agent_plan::kLanes];  // the furthest scratch byte each lane touched
 };
+
+// An arena over the scratch from `at` to the end of `lane`'s region.
+Arena lane_arena(const Lanes& l, int lane, std::size_t at) {
+  return Arena(l.scratch + at, agent_plan::kLaneAt[lane] + agent_plan::kLaneBytes - at);
+}
+
+Status lane_work(Lanes& l, int lane, std::size_t* high_water) {
+  const DetectorWeights& w = *l.weights;
+  const auto track = [&](std::size_t at, const Arena& a) {
+    if (at + a.high_water() > *high_water) *high_water = at + a.high_water();
+  };
+  const std::size_t own = agent_plan::kLaneAt[lane];
+  DetectorContext side;
+  if (l.phase == 1 && lane == 0) {
+    Arena arena = lane_arena(l, 0, own);
+    for (int k : {kLeft, kRight}) {
+      LWIT_RETURN_IF_ERROR(detect(w, l.frames[k], arena, serial_executor(), &l.views[k], &side));
+      arena.release(0);
+    }
+    track(own, arena);
+    return Status::Ok();
+  }
+  if (l.phase == 1) {
+    Arena center = lane_arena(l, 1, agent_plan::kCenterAt);
+    LWIT_RETURN_IF_ERROR(detect_proposals(w, l.frames[kCenter], center, serial_executor(), &l.center_proposals));
+    track(agent_plan::kCenterAt, center);
+    Arena up = lane_arena(l, 1, own);
+    LWIT_RETURN_IF_ERROR(detect(w, l.frames[kUp], up, serial_executor(), &l.views[kUp], &side));
+    track(own, up);
+    l.down_arena = lane_arena(l, 1, own);
+    return detect_proposals(w, l.frames[kDown], l.down_arena, serial_executor(), &l.down_proposals);
+  }
+  // Phase 2: the box branches.
+  if (lane == 0) {
+    Arena arena = lane_arena(l, 0, own);
+    const Status s = detect_boxes(w, l.center_proposals, arena, serial_executor(), &l.views[kCenter], l.center);
+    track(own, arena);
+    return s;
+  }
+  const Status s = detect_boxes(w, l.down_proposals, l.down_arena, serial_executor(), &l.views[kDown], &side);
+  track(own, l.down_arena);
+  return s;
+}
 
 void run_lanes(void* ctx, int64_t begin, int64_t end) {
   Lanes& l = *static_cast<Lanes*>(ctx);
   for (int64_t lane = begin; lane < end; ++lane) {
-    Arena arena(l.scratch + lane * agent_plan::kLaneBytes, agent_plan::kLaneBytes);
-    for (int i = 0; i < kViewsPerLane && l.status[lane].ok(); ++i) {
-      const int k = kSideViews[lane * kViewsPerLane + i];
-      DetectorContext side;
-      l.status[lane] = detect(*l.weights, l.frames[k], arena, serial_executor(), &l.views[k], &side);
-      arena.release(0);
-    }
-    l.high_water[lane] = arena.high_water();
+    // Each lane writes its own slots; the agent combines them after the phase.
+    l.status[lane] = lane_work(l, int(lane), &l.high_water[lane]);
   }
 }
 
@@ -157,26 +197,34 @@ Status Agent::step(const uint8_t* const* frames, Executor& executor, AgentStepRe
   if (!ps.active) return Status::Error(StatusCode::kInvalidArgument, "agent: step before begin_episode");
   if (ps.done) return Status::Error(StatusCode::kEpisodeDone, "agent: the episode is done");
 
-  Arena arena(scratch_, scratch_bytes_);
-  // Side views first, each released after use; the center view last, its context kept.
+  // The scratch's first `kept` bytes hold the center's pyramid once the views are done.
+  std::size_t kept = 0;
   std::size_t lanes_high_water = 0;
   if (concurrent_views_ && executor.threads() >= 2) {
-    // Two side views per lane, the lanes at once; a lane's detections are the same bits as
-    // on any executor (detect() is deterministic), so this is the serial result.
-    Lanes lanes{&state_->detector, frames, state_->views, scratch_, {}, {}};
-    executor.parallel_for(agent_plan::kLanes, 1, run_lanes, &lanes);
-    for (const Status& s : lanes.status) LWIT_RETURN_IF_ERROR(s);
-    lanes_high_water = (agent_plan::kLanes - 1) * agent_plan::kLaneBytes + lanes.high_water[agent_plan::kLanes - 1];
-  } else {
+    // The two lanes' phases (agent_plan.h). A lane's detections are the same bits as on
+    // any executor (detect_proposals + detect_boxes is detect(), deterministic), so this is
+    // the serial result.
+    Lanes lanes{&state_->detector, frames, state_->views, &state_->center, scratch_, 1, {}, {}, {}, {}, {}};
+    for (int phase = 1; phase <= 2; ++phase) {
+      lanes.phase = phase;
+      executor.parallel_for(agent_plan::kLanes, 1, run_lanes, &lanes);
+      for (const Status& s : lanes.status) LWIT_RETURN_IF_ERROR(s);
+    }
+    for (std::size_t h : lanes.high_water) lanes_high_water = h > lanes_high_water ? h : lanes_high_water;
+    kept = agent_plan::kViewRegion;
+  }
+  Arena arena(scratch_ + kept, scratch_bytes_ - kept);
+  if (kept == 0) {
+    // Side views first, each released after use; the center view last, its context kept.
     for (int k : kSideViews) {
       DetectorContext side;
       const std::size_t mark = arena.mark();
       LWIT_RETURN_IF_ERROR(detect(state_->detector, frames[k], arena, executor, &state_->views[k], &side));
       arena.release(mark);
     }
+    LWIT_RETURN_IF_ERROR(detect(state_->detector, frames[kCenter], arena, executor, &state_->views[kCenter],
+                                &state_->center));
   }
-  LWIT_RETURN_IF_ERROR(detect(state_->detector, frames[kCenter], arena, executor, &state_->views[kCenter],
-                              &state_->center));
   // The policy's scratch after the kept center context.
   const std::size_t policy_mark = arena.mark();
   uint8_t* policy_ws = static_cast<uint8_t*>(arena.alloc_bytes(kPolicyWorkspaceBytes));
@@ -195,7 +243,8 @@ Status Agent::step(const uint8_t* const* frames, Executor& executor, AgentStepRe
   if (arena.failed()) {
     return Status::Error(StatusCode::kWorkspaceTooSmall, "agent: workspace exhausted");
   }
-  const std::size_t scratch_used = arena.high_water() > lanes_high_water ? arena.high_water() : lanes_high_water;
+  const std::size_t scratch_used =
+      kept + arena.high_water() > lanes_high_water ? kept + arena.high_water() : lanes_high_water;
   const std::size_t used = static_cast<std::size_t>(scratch_ - reinterpret_cast<uint8_t*>(state_)) +
                            scratch_used + kAlignment;
   if (used > high_water_) high_water_ = used;

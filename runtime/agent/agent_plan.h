@@ -37,12 +37,27 @@ constexpr std::size_t kStepScratch =
 // + kAlignment: the workspace may start anywhere.
 constexpr std::size_t kRequired = kAlignment + kKept + kStepScratch;
 
-// Concurrent views (an executor of >= 2 threads): the four side views are detected in
-// kLanes lanes at once, lane i in its own arena of kLaneBytes at scratch + i * kLaneBytes
-// with the serial executor inside; then the center view as above over the whole scratch.
+// Concurrent views (an executor of >= 2 threads): kLanes = 2 lanes, each one thread with
+// the serial executor inside, in two phases with no waiting between the lanes, so that
+// each lane does the work of 2.5 views at one thread (whole views scale better over
+// threads than a view's stages do):
+//   phase 1: lane 0 detects left and right; lane 1 the center's proposals (detect_proposals,
+//            kept in region C), up, then down's proposals (kept at the start of lane 1);
+//   phase 2: lane 0 the center's box branch (detect_boxes), lane 1 down's, above its
+//            proposals;
+// then the policy and the center's mask on the whole executor, after C (which holds the
+// center's pyramid). Scratch: [C | lane 1 | lane 0]; the center's proposals run from C on
+// into lane 1 (its temporaries: lane 1 is free at that time).
 constexpr int kLanes = 2;
-constexpr std::size_t kLaneBytes = align_up(kDetectorArenaBytes);
-constexpr std::size_t kConcurrentStepScratch = max2(kLanes * kLaneBytes, kStepScratch);
+constexpr std::size_t kViewRegion = align_up(kViewProposalsBytes);
+constexpr std::size_t kLaneBytes =
+    align_up(max2(max2(kDetectorArenaBytes, kDetectorProposalsArenaBytes), kViewProposalsBytes + kDetectorBoxesArenaBytes));
+constexpr std::size_t kCenterAt = 0;
+constexpr std::size_t kLaneAt[kLanes] = {kViewRegion + kLaneBytes, kViewRegion};
+constexpr std::size_t kConcurrentScratch = kViewRegion + kLanes * kLaneBytes;
+static_assert(kConcurrentScratch - kViewRegion >= max2(kPolicyWorkspaceBytes, kMaskForArenaBytes) + kAlignment,
+              "the policy and the mask run after the center's region");
+constexpr std::size_t kConcurrentStepScratch = max2(kConcurrentScratch, kStepScratch);
 constexpr std::size_t kRequiredConcurrent = kAlignment + kKept + kConcurrentStepScratch;
 }  // namespace agent_plan
 

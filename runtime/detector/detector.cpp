@@ -53,21 +53,16 @@ Status bind_detector(const ModelFile& model, DetectorWeights* out) {
   return Status::Ok();
 }
 
-Status detect_from_pyramid(const DetectorWeights& weights, const FpnFeatures& pyramid, Arena& arena,
-                           Executor& executor, ViewDetections* out, DetectorContext* context) {
-  if (out == nullptr || context == nullptr) {
-    return Status::Error(StatusCode::kInvalidArgument, "detect: null output or context");
-  }
+namespace {
+
+// The box branch over a pyramid and its proposals: box head, postprocessing; fills the
+// context on success. Temporaries from `arena`, released.
+Status box_branch(const DetectorWeights& weights, const FpnFeatures& pyramid, const Proposals& proposals,
+                  Arena& arena, Executor& executor, ViewDetections* out, DetectorContext* context) {
   const std::size_t mark = arena.mark();
-  void* proposals_memory = arena.alloc_bytes(sizeof(Proposals));
-  if (proposals_memory == nullptr) {
-    return Status::Error(StatusCode::kWorkspaceTooSmall, "detect: workspace too small for proposals");
-  }
-  Proposals* proposals = new (proposals_memory) Proposals;
-  Status status = run_rpn(weights.rpn, weights.rpn_config, pyramid, arena, executor, proposals);
   BoxHeadOutputs head;
-  if (status.ok()) status = run_box_head(weights.box_head, pyramid, *proposals, arena, executor, &head);
-  if (status.ok()) status = postprocess_detections(head, *proposals, weights.box_config, arena, out);
+  Status status = run_box_head(weights.box_head, pyramid, proposals, arena, executor, &head);
+  if (status.ok()) status = postprocess_detections(head, proposals, weights.box_config, arena, out);
   arena.release(mark);
   if (!status.ok()) {
     out->count = 0;
@@ -81,10 +76,40 @@ Status detect_from_pyramid(const DetectorWeights& weights, const FpnFeatures& py
   return Status::Ok();
 }
 
-Status detect(const DetectorWeights& weights, const uint8_t* rgb, Arena& arena, Executor& executor,
-              ViewDetections* out, DetectorContext* context) {
-  if (rgb == nullptr || out == nullptr || context == nullptr) {
-    return Status::Error(StatusCode::kInvalidArgument, "detect: null frame, output or context");
+// Proposals allocated from the arena, then the RPN over the pyramid into them.
+Status allocate_and_propose(const DetectorWeights& weights, const FpnFeatures& pyramid, Arena& arena,
+                            Executor& executor, Proposals** out) {
+  void* memory = arena.alloc_bytes(sizeof(Proposals));
+  if (memory == nullptr) {
+    return Status::Error(StatusCode::kWorkspaceTooSmall, "detect: workspace too small for proposals");
+  }
+  *out = new (memory) Proposals;
+  return run_rpn(weights.rpn, weights.rpn_config, pyramid, arena, executor, *out);
+}
+
+}  // namespace
+
+Status detect_from_pyramid(const DetectorWeights& weights, const FpnFeatures& pyramid, Arena& arena,
+                           Executor& executor, ViewDetections* out, DetectorContext* context) {
+  if (out == nullptr || context == nullptr) {
+    return Status::Error(StatusCode::kInvalidArgument, "detect: null output or context");
+  }
+  const std::size_t mark = arena.mark();
+  Proposals* proposals = nullptr;
+  Status status = allocate_and_propose(weights, pyramid, arena, executor, &proposals);
+  if (status.ok()) status = box_branch(weights, pyramid, *proposals, arena, executor, out, context);
+  arena.release(mark);
+  if (!status.ok()) {
+    out->count = 0;
+    context->count = 0;
+  }
+  return status;
+}
+
+Status detect_proposals(const DetectorWeights& weights, const uint8_t* rgb, Arena& arena, Executor& executor,
+                        ViewProposals* out) {
+  if (rgb == nullptr || out == nullptr) {
+    return Status::Error(StatusCode::kInvalidArgument, "detect: null frame or output");
   }
   const std::size_t start = arena.mark();
   float* image = arena.alloc<float>(kPreprocessedFloats);
@@ -93,14 +118,43 @@ Status detect(const DetectorWeights& weights, const uint8_t* rgb, Arena& arena, 
   }
   preprocess_frame(rgb, weights.image_mean, weights.image_std, image);
   FpnFeatures pyramid;
+  Proposals* proposals = nullptr;
   Status status = run_trunk(weights.trunk, image, arena, executor, &pyramid);
-  if (status.ok()) status = detect_from_pyramid(weights, pyramid, arena, executor, out, context);
+  const std::size_t proposals_mark = arena.mark();
+  if (status.ok()) status = allocate_and_propose(weights, pyramid, arena, executor, &proposals);
   if (!status.ok()) {
     arena.release(start);
     return status;
   }
-  context->arena_mark = start;
+  out->pyramid = pyramid;
+  out->proposals = proposals;
+  out->arena_mark = start;
+  out->proposals_mark = proposals_mark;
   return Status::Ok();
+}
+
+Status detect_boxes(const DetectorWeights& weights, const ViewProposals& view, Arena& arena, Executor& executor,
+                    ViewDetections* out, DetectorContext* context) {
+  if (view.proposals == nullptr || out == nullptr || context == nullptr) {
+    return Status::Error(StatusCode::kInvalidArgument, "detect: null proposals, output or context");
+  }
+  LWIT_RETURN_IF_ERROR(box_branch(weights, view.pyramid, *view.proposals, arena, executor, out, context));
+  context->arena_mark = view.arena_mark;
+  return Status::Ok();
+}
+
+Status detect(const DetectorWeights& weights, const uint8_t* rgb, Arena& arena, Executor& executor,
+              ViewDetections* out, DetectorContext* context) {
+  if (rgb == nullptr || out == nullptr || context == nullptr) {
+    return Status::Error(StatusCode::kInvalidArgument, "detect: null frame, output or context");
+  }
+  ViewProposals view;
+  LWIT_RETURN_IF_ERROR(detect_proposals(weights, rgb, arena, executor, &view));
+  // The proposals are released after the box branch, leaving the image and the pyramid
+  // (the context).
+  const Status status = detect_boxes(weights, view, arena, executor, out, context);
+  arena.release(status.ok() ? view.proposals_mark : view.arena_mark);
+  return status;
 }
 
 Status mask_for(const DetectorWeights& weights, const DetectorContext& context, int index, Arena& arena,

@@ -86,6 +86,29 @@ Status detect(const DetectorWeights& weights, const uint8_t* rgb, Arena& arena, 
 Status detect_from_pyramid(const DetectorWeights& weights, const FpnFeatures& pyramid, Arena& arena,
                            Executor& executor, ViewDetections* out, DetectorContext* context);
 
+// detect() in two halves, for a caller that runs them apart (the agent's concurrent
+// lanes: one lane's trunk while another runs a box branch). Together they compute exactly
+// what detect() does (detect() is the two in a row).
+//
+// detect_proposals(): preprocess, trunk (ResNet-50 + FPN), RPN. Needs
+// kDetectorProposalsArenaBytes free and leaves kViewProposalsBytes allocated from the
+// arena's position at the call: the image, the pyramid and the proposals, in that order
+// (release to view.arena_mark when done). On error nothing stays allocated.
+struct ViewProposals {
+  FpnFeatures pyramid;
+  const Proposals* proposals = nullptr;
+  std::size_t arena_mark = 0;      // the arena position before detect_proposals()
+  std::size_t proposals_mark = 0;  // ... before the proposals (after the pyramid)
+};
+Status detect_proposals(const DetectorWeights& weights, const uint8_t* rgb, Arena& arena,
+                        Executor& executor, ViewProposals* out);
+// detect_boxes(): the box branch over view's pyramid and proposals (which must stay
+// allocated while the context is used). Needs kDetectorBoxesArenaBytes free in `arena`
+// (any arena: not necessarily the one that holds the view) and releases them all. The
+// context's arena_mark is view.arena_mark.
+Status detect_boxes(const DetectorWeights& weights, const ViewProposals& view, Arena& arena,
+                    Executor& executor, ViewDetections* out, DetectorContext* context);
+
 // Mask of detection `index` (0 <= index < context.count) as in torchvision's output:
 // probabilities [kH * kW] (row-major) and/or binary = probability > mask_thresh, 0/1 bytes
 // [kH * kW]; either pointer may be null.
@@ -114,6 +137,20 @@ constexpr std::size_t kHeads =
 }  // namespace detector_plan
 
 constexpr std::size_t kHeadsArenaBytes = detector_plan::kHeads;
+// Left allocated by detect_proposals(): the image, the pyramid and the proposals.
+constexpr std::size_t kViewProposalsBytes =
+    detector_plan::kImage + kFpnOutputBytes + detector_plan::kProposals + 2 * kAlignment;
+// Free arena bytes detect_proposals() needs: the above, then the trunk's or the RPN's
+// temporaries.
+constexpr std::size_t kDetectorProposalsArenaBytes =
+    detector_plan::kImage +
+    detector_plan::max2(kTrunkArenaBytes, kFpnOutputBytes + detector_plan::kProposals + kRpnArenaBytes) +
+    2 * kAlignment;
+// Free arena bytes detect_boxes() needs: the box head's outputs and temporaries, then
+// postprocessing's.
+constexpr std::size_t kDetectorBoxesArenaBytes =
+    kBoxHeadOutputBytes + detector_plan::max2(kBoxHeadArenaBytes - kBoxHeadOutputBytes, kPostprocessArenaBytes) +
+    kAlignment;
 // Left allocated by detect() while its context lives: the preprocessed image and the pyramid.
 constexpr std::size_t kDetectorContextBytes = detector_plan::kImage + kFpnOutputBytes + kAlignment;
 // Free arena bytes detect() needs.

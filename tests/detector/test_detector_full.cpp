@@ -164,3 +164,43 @@ TEST_CASE("detect reports a too small workspace instead of failing silently") {
   MESSAGE(st.message);
   CHECK(arena.used() == 0);
 }
+
+// The agent's concurrent lanes run detect() in two halves, in different arenas and on
+// different executors: the halves must give detect()'s bits within their stated memory.
+TEST_CASE("detect_proposals then detect_boxes, each in an arena of its stated size, is detect()") {
+  heads_test::BoundModel& m = heads_test::bound_model();
+  const std::vector<FixtureView> views = heads_test::fixture_views();
+  heads_test::Workspace ws(lwit::kDetectorArenaBytes + lwit::kMaskForArenaBytes);
+  heads_test::Workspace first(lwit::kDetectorProposalsArenaBytes), second(lwit::kDetectorBoxesArenaBytes);
+  lwit::ThreadPool pool(2);
+  int compared = 0;
+  for (const FixtureView& v : views) {
+    if (compared == 3) break;
+    INFO(v.name);
+    const std::vector<uint8_t> frame = load_frame(v);
+    const Pass whole = run_pass(frame, lwit::serial_executor(), ws);
+    // Exactly the stated sizes (Workspace::arena() may give up to 64 bytes more).
+    lwit::Arena a(first.arena().alloc_bytes(1), lwit::kDetectorProposalsArenaBytes);
+    lwit::Arena b(second.arena().alloc_bytes(1), lwit::kDetectorBoxesArenaBytes);
+    lwit::ViewProposals proposals;
+    lwit::Status st = lwit::detect_proposals(m.weights, frame.data(), a, lwit::serial_executor(), &proposals);
+    REQUIRE_MESSAGE(st.ok(), st.message);
+    CHECK(proposals.arena_mark == 0);
+    CHECK(a.used() <= lwit::kViewProposalsBytes);
+    std::unique_ptr<lwit::ViewDetections> d(new lwit::ViewDetections);
+    lwit::DetectorContext context;
+    st = lwit::detect_boxes(m.weights, proposals, b, pool, d.get(), &context);
+    REQUIRE_MESSAGE(st.ok(), st.message);
+    CHECK(b.used() == 0);
+    CHECK(context.count == d->count);
+    CHECK(std::memcmp(d.get(), whole.detections.get(), sizeof(lwit::ViewDetections)) == 0);
+    ++compared;
+  }
+  CHECK(compared == 3);
+  lwit::ViewProposals none;
+  lwit::ViewDetections d;
+  lwit::DetectorContext context;
+  lwit::Arena empty;
+  CHECK(lwit::detect_boxes(m.weights, none, empty, lwit::serial_executor(), &d, &context).code ==
+        lwit::StatusCode::kInvalidArgument);
+}

@@ -42,13 +42,14 @@ namespace lwit {
 // the views detected one after another: the detector over one view, or the center view's
 // kept pyramid + the policy or the mask head.
 constexpr std::size_t kAgentWorkspaceBytes = 56u << 20;  // 56 MiB
-// kAgentConcurrentWorkspaceBytes: the same plus a second detector arena, so that with an
-// executor of 2 or more threads the four side views are detected two at a time (each on
-// one thread with its own arena), then the center view with all threads. Detection is
-// intra-op parallel too, but scales less than whole views do. Results are bit-identical
-// to the minimum layout and to any thread count. With less, views run one at a time.
-// Two lanes whatever the thread count (a third thread helps the center view only).
-constexpr std::size_t kAgentConcurrentWorkspaceBytes = 107u << 20;  // 107 MiB
+// kAgentConcurrentWorkspaceBytes: a region for the center view's pyramid and two detector
+// arenas, so that with an executor of 2 or more threads the views are detected in two
+// lanes at once, each on one thread: lane 0 left, right and the center's box branch, lane 1
+// the center's trunk and RPN, up, and down (agent_plan.h). Detection is intra-op parallel
+// too, but whole views scale better over threads than a view's stages do. Results are
+// bit-identical to the minimum layout and to any thread count. With less, views run one
+// at a time. Two lanes whatever the thread count (a third thread helps the policy only).
+constexpr std::size_t kAgentConcurrentWorkspaceBytes = 116u << 20;  // 116 MiB
 
 struct AgentStepResult {
   bool done = false;          // the episode finished in this step: no robot action
