@@ -1,6 +1,8 @@
 #include "detector/roi_heads.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 
 // The level mapping must round as torch's float32 ops do (no FMA contraction).
@@ -53,6 +55,34 @@ float level_scale(int level) { return 1.0f / float(4 << level); }
 
 namespace {
 
+// A box of a block and where it comes in the block's visiting order.
+struct RoiVisit {
+  uint32_t key;
+  int index;
+};
+constexpr int kRoiVisitBlock = 512;
+
+// Key: the level, then the Z-order (Morton) code of the box centre's cell of 8 x 8 feature
+// pixels at that level (4095 cells a side at most; NaN or negative -> cell 0).
+uint32_t visit_key(const float box[4]) {
+  const int level = roi_pyramid_level(box);
+  const float cell = 8.0f * float(4 << level);
+  uint32_t code = 0;
+  for (int axis = 0; axis < 2; ++axis) {
+    const float v = (box[axis] + box[axis + 2]) * 0.5f / cell;
+    const uint32_t c = v >= 4095.0f ? 4095u : v >= 0.0f ? uint32_t(v) : 0u;
+    for (int bit = 0; bit < 12; ++bit) code |= ((c >> bit) & 1u) << (2 * bit + axis);
+  }
+  return uint32_t(level) << 24 | code;
+}
+
+void visiting_order(const float (*boxes)[4], int n, RoiVisit* order) {
+  for (int i = 0; i < n; ++i) order[i] = RoiVisit{visit_key(boxes[i]), i};
+  std::sort(order, order + n, [](const RoiVisit& a, const RoiVisit& b) {
+    return a.key != b.key ? a.key < b.key : a.index < b.index;
+  });
+}
+
 // RoIAlign of boxes[0..n) over levels given CHW (hwc == nullptr) or channels-last.
 Status roi_align_boxes(const FpnFeatures& features, const ChannelsLastPyramid* hwc, const float (*boxes)[4],
                        int n, int pooled, float* out, Arena& arena, Executor& executor) {
@@ -77,26 +107,34 @@ Status roi_align_boxes(const FpnFeatures& features, const ChannelsLastPyramid* h
     return Status::Error(StatusCode::kWorkspaceTooSmall, "roi_align: workspace too small");
   }
   const std::size_t row = std::size_t(kFpnChannels) * pooled * pooled;
-  parallel_for(executor, tables, 1, [&](int64_t begin, int64_t end) {
-    for (int64_t t = begin; t < end; ++t) {
-      const int first = int(int64_t(n) * t / tables), last = int(int64_t(n) * (t + 1) / tables);
-      for (int i = first; i < last; ++i) {
-        const int level = roi_pyramid_level(boxes[i]);
-        RoiAlignShape shape;
-        shape.channels = kFpnChannels;
-        shape.height = features.height[level];
-        shape.width = features.width[level];
-        shape.pooled_h = shape.pooled_w = pooled;
-        shape.sampling_ratio = kRoiSamplingRatio;
-        shape.spatial_scale = level_scale(level);
-        if (hwc != nullptr) {
-          roi_align_hwc(shape, hwc->level[level], boxes[i], table[t], out + row * i);
-        } else {
-          roi_align(shape, features.level[level], boxes[i], table[t], out + row * i);
+  // Boxes are visited by level, then near ones one after another (their feature pixels
+  // are still in cache); every box still writes its own row.
+  RoiVisit order[kRoiVisitBlock];
+  for (int block = 0; block < n; block += kRoiVisitBlock) {
+    const int count = n - block < kRoiVisitBlock ? n - block : kRoiVisitBlock;
+    visiting_order(boxes + block, count, order);
+    parallel_for(executor, tables, 1, [&](int64_t begin, int64_t end) {
+      for (int64_t t = begin; t < end; ++t) {
+        const int first = int(int64_t(count) * t / tables), last = int(int64_t(count) * (t + 1) / tables);
+        for (int j = first; j < last; ++j) {
+          const int i = block + order[j].index;
+          const int level = roi_pyramid_level(boxes[i]);
+          RoiAlignShape shape;
+          shape.channels = kFpnChannels;
+          shape.height = features.height[level];
+          shape.width = features.width[level];
+          shape.pooled_h = shape.pooled_w = pooled;
+          shape.sampling_ratio = kRoiSamplingRatio;
+          shape.spatial_scale = level_scale(level);
+          if (hwc != nullptr) {
+            roi_align_hwc(shape, hwc->level[level], boxes[i], table[t], out + row * i);
+          } else {
+            roi_align(shape, features.level[level], boxes[i], table[t], out + row * i);
+          }
         }
       }
-    }
-  });
+    });
+  }
   arena.release(mark);
   return Status::Ok();
 }
@@ -128,15 +166,25 @@ Status make_channels_last_pyramid(const FpnFeatures& features, Arena& arena, Exe
     out->level[l] = base;
     base += std::size_t(kFpnChannels) * features.height[l] * features.width[l];
   }
-  // Rows of level 0 are the bulk: split each level by rows so both threads share the work.
-  parallel_for(executor, kRoiLevels * 8, 1, [&](int64_t begin, int64_t end) {
-    for (int64_t item = begin; item < end; ++item) {
-      const int l = int(item / 8), part = int(item % 8);
-      const int h = features.height[l], w = features.width[l];
-      const int y0 = h * part / 8, y1 = h * (part + 1) / 8;
-      // Rows y0..y1 of every channel -> rows y0..y1 channels-last (a sub-block transpose).
-      roi_align_channels_last(features.level[l], kFpnChannels, long(h) * w, long(y0) * w, long(y1) * w,
-                              out->level[l]);
+  // The levels' pixels end to end, cut into equal parts (level 0 is 75% of them): the
+  // executor's contiguous chunks of parts then carry equal work.
+  long first_pixel[kRoiLevels + 1] = {0};
+  for (int l = 0; l < kRoiLevels; ++l) {
+    first_pixel[l + 1] = first_pixel[l] + long(features.height[l]) * features.width[l];
+  }
+  constexpr int kParts = 16;
+  parallel_for(executor, kParts, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t part = begin; part < end; ++part) {
+      const long g0 = first_pixel[kRoiLevels] * part / kParts;
+      const long g1 = first_pixel[kRoiLevels] * (part + 1) / kParts;
+      for (int l = 0; l < kRoiLevels; ++l) {
+        const long p0 = std::max(g0, first_pixel[l]) - first_pixel[l];
+        const long p1 = std::min(g1, first_pixel[l + 1]) - first_pixel[l];
+        if (p0 < p1) {
+          roi_align_channels_last(features.level[l], kFpnChannels, first_pixel[l + 1] - first_pixel[l],
+                                  p0, p1, out->level[l]);
+        }
+      }
     }
   });
   return Status::Ok();

@@ -23,7 +23,7 @@ endif()
 lwit_add_doctest(test_kernels_winograd SOURCES test_kernels_winograd.cpp LABELS "kernels;unit")
 
 # --- h3b: RPN / RoI heads / masks / detector -------------------------------------------
-lwit_add_doctest(test_heads_kernels SOURCES test_heads_kernels.cpp LABELS detector)
+lwit_add_doctest(test_heads_kernels SOURCES test_heads_kernels.cpp LIBS lwit_threads LABELS detector)
 # torchvision run on crafted inputs for the heads' ops (NMS, top-k, RoIAlign, anchors, ...).
 add_test(NAME fixtures_heads_ops
          COMMAND ${LWIT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/heads_ops_reference.py ${LWIT_FIXTURES_DIR}/heads_ops)

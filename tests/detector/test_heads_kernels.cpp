@@ -14,11 +14,13 @@
 
 #include "alloc_counter.h"
 #include "core/arena.h"
+#include "detector/roi_heads.h"
 #include "kernels/dispatch.h"
 #include "kernels/nms.h"
 #include "kernels/reference/nms.h"
 #include "kernels/reference/roi_align.h"
 #include "kernels/roi_align.h"
+#include "lwit/thread_pool.h"
 
 namespace {
 
@@ -182,6 +184,55 @@ TEST_CASE("roi_align_channels_last is the transposed copy on every body") {
       }
       lwit::kernels::set_isa(initial);
     }
+  }
+}
+
+TEST_CASE("box RoIAlign over the channels-last pyramid: bit-identical to the CHW path on 1, 2 and 3 threads") {
+  std::mt19937 rng(13);
+  std::vector<std::vector<float>> levels;
+  lwit::FpnFeatures pyramid;
+  for (int l = 0; l < lwit::kRoiLevels; ++l) {
+    const int size = lwit::fpn_level_size(l);
+    levels.push_back(random_vector(rng, std::size_t(lwit::kFpnChannels) * size * size));
+    pyramid.level[l] = levels.back().data();
+    pyramid.height[l] = pyramid.width[l] = size;
+  }
+  // 600 boxes: two visiting-order blocks of up to 512; every level; edge cases.
+  std::vector<Box4> boxes = random_nms_boxes(rng, 590, 320.0f);
+  const float nan = std::nanf("");
+  for (const Box4& b : std::vector<Box4>{{{0, 0, 0, 0}}, {{-50, -50, 10, 10}}, {{290, 290, 400, 400}}, {{0, 0, 300, 300}},
+                                        {{nan, 10, 20, 30}}, {{5, 5, 5.5f, 300}}, {{100, 100, 100, 100}},
+                                        {{1e9f, 1e9f, 2e9f, 2e9f}}, {{-1e9f, 0, 0, 1}}, {{7, 3, 2, 1}}}) {
+    boxes.push_back(b);
+  }
+  const int n = int(boxes.size());
+  const std::size_t row = lwit::kBoxHeadInputs;
+  std::vector<unsigned char> memory(std::size_t(40) << 20);
+  std::vector<float> want(row * n, -1.0f);
+  {
+    lwit::Arena arena(memory.data(), memory.size());
+    REQUIRE(lwit::multiscale_roi_align(pyramid, as_boxes(boxes), n, lwit::kBoxPool, want.data(), arena,
+                                       lwit::serial_executor()).ok());
+  }
+  lwit::ThreadPool two(2), three(3);
+  lwit::Executor* executors[] = {&lwit::serial_executor(), &two, &three};
+  for (lwit::Executor* executor : executors) {
+    INFO("threads " << executor->threads());
+    lwit::Arena arena(memory.data(), memory.size());
+    lwit::ChannelsLastPyramid hwc;
+    REQUIRE(lwit::make_channels_last_pyramid(pyramid, arena, *executor, &hwc).ok());
+    int misplaced = 0;
+    for (int l = 0; l < lwit::kRoiLevels; ++l) {
+      const int plane = pyramid.height[l] * pyramid.width[l];
+      for (int c = 0; c < lwit::kFpnChannels; ++c)
+        for (int p = 0; p < plane; ++p)
+          misplaced += hwc.level[l][std::size_t(p) * lwit::kFpnChannels + c] != levels[l][std::size_t(c) * plane + p];
+    }
+    CHECK(misplaced == 0);
+    std::vector<float> got(want.size(), -2.0f);
+    REQUIRE(lwit::multiscale_roi_align_hwc(pyramid, hwc, as_boxes(boxes), n, lwit::kBoxPool, got.data(), arena,
+                                           *executor).ok());
+    CHECK(std::memcmp(got.data(), want.data(), want.size() * sizeof(float)) == 0);
   }
 }
 
