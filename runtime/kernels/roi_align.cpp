@@ -3,7 +3,10 @@
 #include <algorithm>
 
 #include "kernels/dispatch.h"
-#if defined(__x86_64__) && defined(__GNUC__)
+// The AVX2 / AVX-512 bodies need GCC's target pragmas; elsewhere (Clang, AArch64) the plain
+// body runs.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define LWIT_ROI_ALIGN_X86 1
 #include "kernels/x86/roi_align_hwc_x86.h"
 #endif
 
@@ -132,8 +135,8 @@ void roi_align(const RoiAlignShape& s, const float* feature, const float box[4],
 
 namespace {
 
-// Channels per pass of the channels-last body: 64 accumulators stay in registers (4 zmm,
-// 8 ymm, 16 xmm) while a bin's samples stream past. A pass covers up to kPassBins bins,
+// Channels per pass of the plain channels-last body: 64 accumulators (16 xmm, NEON q
+// registers) while a bin's samples stream past. A pass covers up to kPassBins bins,
 // then stores each channel's outputs contiguously in the CHW result.
 constexpr int kHwcBlock = 64;
 constexpr int kPassBins = 49;
@@ -194,16 +197,16 @@ void hwc_region_plain(const RoiAlignSample* samples, int per_bin, int bins, floa
   hwc_region(samples, per_bin, bins, count, feature, channels, out);
 }
 
+// The AVX2 and AVX-512 bodies (intrinsics: kernels/x86/roi_align_hwc_x86.h) take whole
+// vectors of channels, the plain code the rest; chosen with the dense kernels' body
+// (kernels::active_isa()).
+#if LWIT_ROI_ALIGN_X86
 // Plain channels c0.. of a region (the x86 bodies' remainder), one at a time.
 void hwc_region_tail(const RoiAlignSample* samples, int per_bin, int bins, float count,
                      const float* feature, int channels, int c0, float* out) {
   for (; c0 < channels; ++c0) hwc_block<1>(samples, per_bin, bins, count, feature, channels, c0, out);
 }
 
-// The AVX2 and AVX-512 bodies (intrinsics: kernels/x86/roi_align_hwc_x86.h) take whole
-// vectors of channels, the plain code the rest; chosen with the dense kernels' body
-// (kernels::active_isa()).
-#if defined(__x86_64__) && defined(__GNUC__)
 void hwc_region_avx2(const RoiAlignSample* samples, int per_bin, int bins, float count,
                      const float* feature, int channels, float* out) {
   const int done = roi_align_x86::avx2::region(samples, per_bin, bins, count, feature, channels, out);
@@ -218,7 +221,7 @@ void hwc_region_avx512(const RoiAlignSample* samples, int per_bin, int bins, flo
 
 HwcRegionFn hwc_region_body() {
   switch (kernels::active_isa()) {
-#if defined(__x86_64__) && defined(__GNUC__)
+#if LWIT_ROI_ALIGN_X86
     case kernels::Isa::kAvx512:
       return &hwc_region_avx512;
     case kernels::Isa::kAvx2:
@@ -253,7 +256,7 @@ void channels_last_plain(const float* chw, int channels, long plane, long p0, lo
 void roi_align_channels_last(const float* chw, int channels, long plane, long p0, long p1,
                              float* hwc) {
   int done = 0;
-#if defined(__x86_64__) && defined(__GNUC__)
+#if LWIT_ROI_ALIGN_X86
   if (kernels::active_isa() == kernels::Isa::kAvx512) {
     done = roi_align_x86::avx512::channels_last(chw, channels, plane, p0, p1, hwc);
   }

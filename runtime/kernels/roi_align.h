@@ -36,8 +36,11 @@ void roi_align(const RoiAlignShape& shape, const float* feature, const float box
 
 // The same (bit-identical output, same [channels, pooled_h, pooled_w] layout) from a
 // channels-last copy of the map, feature_hwc [height, width, channels]: each sample then
-// reads four contiguous channel vectors, which vectorises (64 channels per pass; copies for
-// AVX2 and AVX-512 chosen by kernels::active_isa(), all bit-identical to the plain one).
+// reads four contiguous channel vectors. The x86 bodies (AVX2, AVX-512; chosen by
+// kernels::active_isa(), all bit-identical to the plain one) keep 64 channels of a bin in
+// registers, transpose bins x channels tiles in registers into the output, and write the
+// output with streaming (non-temporal) stores when pooled_h * pooled_w <= 64: the box head
+// pools tens of MB that the next GEMM reads from memory anyway.
 void roi_align_hwc(const RoiAlignShape& shape, const float* feature_hwc, const float box[4],
                    RoiAlignSample* samples, float* out);
 

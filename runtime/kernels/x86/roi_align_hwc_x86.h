@@ -19,9 +19,10 @@
 namespace lwit {
 namespace roi_align_x86 {
 
-// GCC 12's shuffle intrinsics start from _mm512_undefined_ps(), which -Wmaybe-uninitialized
+// GCC 12's shuffle intrinsics start from _mm512_undefined_ps(), which -W(maybe-)uninitialized
 // reports as used uninitialized (GCC bug 105593, fixed in 13): a false positive.
 #pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #pragma GCC push_options
 #pragma GCC target("avx512f")
