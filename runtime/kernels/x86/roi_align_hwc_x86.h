@@ -61,25 +61,50 @@ inline void transpose(__m512 r[16]) {
   }
 }
 
-// dst[0..n) = src[0..n): the 64-byte lines wholly inside dst with streaming stores (no
-// read for ownership, no cache pollution: the box head's pooled rows are tens of MB).
-inline void stream_copy(const float* src, float* dst, long n) {
-  long head = long((64 - (reinterpret_cast<unsigned long>(dst) & 63)) & 63) / 4;
-  if (head > n) head = n;
-  if (head > 0) _mm512_mask_storeu_ps(dst, __mmask16((1u << head) - 1u), _mm512_loadu_ps(src));
-  long i = head;
-  for (; i + kLanes <= n; i += kLanes) _mm512_stream_ps(dst + i, _mm512_loadu_ps(src + i));
-  if (i < n) {
-    const __mmask16 tail = __mmask16((1u << (n - i)) - 1u);
-    _mm512_mask_storeu_ps(dst + i, tail, _mm512_maskz_loadu_ps(tail, src + i));
+// dst[0..n) = src[0..n), written a few lines at a time between other work (so the
+// memory writes overlap the next block's arithmetic): the 64-byte lines wholly inside dst
+// with streaming stores (no read for ownership, no cache pollution: the box head's pooled
+// rows are tens of MB), the partial lines at both ends with ordinary masked stores.
+struct Stream {
+  const float* src = nullptr;
+  float* dst = nullptr;
+  long next = 0, body_end = 0, n = 0;
+
+  void start(const float* from, float* to, long count) {
+    src = from;
+    dst = to;
+    n = count;
+    long head = long((64 - (reinterpret_cast<unsigned long>(to) & 63)) & 63) / 4;
+    if (head > n) head = n;
+    if (head > 0) {
+      const __mmask16 mask = __mmask16((1u << head) - 1u);
+      _mm512_mask_storeu_ps(dst, mask, _mm512_maskz_loadu_ps(mask, src));
+    }
+    next = head;
+    body_end = head + (n - head) / kLanes * kLanes;
   }
-}
+  // Up to `lines` more whole lines.
+  void step(long lines) {
+    const long end = next + lines * kLanes < body_end ? next + lines * kLanes : body_end;
+    for (; next < end; next += kLanes) _mm512_stream_ps(dst + next, _mm512_loadu_ps(src + next));
+  }
+  void finish() {
+    step(n);
+    if (body_end < n) {
+      const __mmask16 mask = __mmask16((1u << (n - body_end)) - 1u);
+      _mm512_mask_storeu_ps(dst + body_end, mask, _mm512_maskz_loadu_ps(mask, src + body_end));
+    }
+    n = body_end = next = 0;
+  }
+};
 
 // Channels c0 .. c0 + 16 kVectors of one region, into `slab` ([16 kVectors, bins]: the
 // output's rows of these channels, contiguous).
+// `pending` (the previous block's rows) advances by `lines_per_bin` after each bin.
 template <int kVectors>
 inline void region_block(const RoiAlignSample* samples, int per_bin, int bins, float count,
-                         const float* feature, long channels, int c0, float* slab) {
+                         const float* feature, long channels, int c0, float* slab,
+                         Stream* pending, long lines_per_bin) {
   constexpr int kWidth = kVectors * kLanes;
   alignas(64) float tile[kLanes * kWidth];
   // x / count == x * (1 / count) exactly when count is a power of two.
@@ -112,6 +137,7 @@ inline void region_block(const RoiAlignSample* samples, int per_bin, int bins, f
                                              : _mm512_div_ps(acc[v], divisor);
         _mm512_store_ps(tile + b * kWidth + v * kLanes, mean);
       }
+      pending->step(lines_per_bin);
     }
     const __mmask16 mask = __mmask16((1u << group) - 1u);
     for (int v = 0; v < kVectors; ++v) {
@@ -127,21 +153,29 @@ inline void region_block(const RoiAlignSample* samples, int per_bin, int bins, f
 }
 
 // Blocks of kVectors vectors of channels from c0 on; returns the first channel not done.
-// Up to kStagedBins bins, a block's rows are put together in a buffer and streamed out.
+// Up to kStagedBins bins, a block's rows are put together in one of two buffers and
+// streamed out while the next block is computed.
 template <int kVectors>
 inline int region_blocks(const RoiAlignSample* samples, int per_bin, int bins, float count,
                          const float* feature, int channels, int c0, float* out) {
   constexpr int kWidth = kVectors * kLanes, kStagedBins = 64;
-  alignas(64) float staged[kWidth * kStagedBins];
-  for (; c0 + kWidth <= channels; c0 += kWidth) {
-    float* rows = out + static_cast<long>(c0) * bins;
-    if (bins > kStagedBins) {
-      region_block<kVectors>(samples, per_bin, bins, count, feature, channels, c0, rows);
-    } else {
-      region_block<kVectors>(samples, per_bin, bins, count, feature, channels, c0, staged);
-      stream_copy(staged, rows, long(kWidth) * bins);
+  Stream pending;
+  if (bins > kStagedBins) {
+    for (; c0 + kWidth <= channels; c0 += kWidth) {
+      region_block<kVectors>(samples, per_bin, bins, count, feature, channels, c0,
+                             out + static_cast<long>(c0) * bins, &pending, 0);
     }
+    return c0;
   }
+  alignas(64) float staged[2][kWidth * kStagedBins];
+  const long floats = long(kWidth) * bins, lines_per_bin = (floats / kLanes + bins - 1) / bins;
+  for (int k = 0; c0 + kWidth <= channels; c0 += kWidth, ++k) {
+    region_block<kVectors>(samples, per_bin, bins, count, feature, channels, c0, staged[k & 1],
+                           &pending, lines_per_bin);
+    pending.finish();
+    pending.start(staged[k & 1], out + static_cast<long>(c0) * bins, floats);
+  }
+  pending.finish();
   return c0;
 }
 
@@ -201,18 +235,38 @@ inline void transpose(__m256 r[8]) {
   }
 }
 
-// As avx512::stream_copy, with 32-byte streaming stores.
-inline void stream_copy(const float* src, float* dst, long n) {
-  long i = 0;
-  for (; i < n && (reinterpret_cast<unsigned long>(dst + i) & 31) != 0; ++i) dst[i] = src[i];
-  for (; i + kLanes <= n; i += kLanes) _mm256_stream_ps(dst + i, _mm256_loadu_ps(src + i));
-  for (; i < n; ++i) dst[i] = src[i];
-}
+// As avx512::Stream, with 32-byte streaming stores (two per line).
+struct Stream {
+  const float* src = nullptr;
+  float* dst = nullptr;
+  long next = 0, body_end = 0, n = 0;
+
+  void start(const float* from, float* to, long count) {
+    src = from;
+    dst = to;
+    n = count;
+    long head = long((32 - (reinterpret_cast<unsigned long>(to) & 31)) & 31) / 4;
+    if (head > n) head = n;
+    for (long i = 0; i < head; ++i) dst[i] = src[i];
+    next = head;
+    body_end = head + (n - head) / kLanes * kLanes;
+  }
+  void step(long lines) {
+    const long end = next + lines * 2 * kLanes < body_end ? next + lines * 2 * kLanes : body_end;
+    for (; next < end; next += kLanes) _mm256_stream_ps(dst + next, _mm256_loadu_ps(src + next));
+  }
+  void finish() {
+    step(n);
+    for (long i = body_end; i < n; ++i) dst[i] = src[i];
+    n = body_end = next = 0;
+  }
+};
 
 // As avx512::region_block, 8 lanes.
 template <int kVectors>
 inline void region_block(const RoiAlignSample* samples, int per_bin, int bins, float count,
-                         const float* feature, long channels, int c0, float* slab) {
+                         const float* feature, long channels, int c0, float* slab,
+                         Stream* pending, long lines_per_bin) {
   constexpr int kWidth = kVectors * kLanes;
   alignas(32) float tile[kLanes * kWidth];
   const bool exact_reciprocal = (per_bin & (per_bin - 1)) == 0;
@@ -244,6 +298,7 @@ inline void region_block(const RoiAlignSample* samples, int per_bin, int bins, f
                                              : _mm256_div_ps(acc[v], divisor);
         _mm256_store_ps(tile + b * kWidth + v * kLanes, mean);
       }
+      pending->step(lines_per_bin);
     }
     const __m256i mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(group), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
     for (int v = 0; v < kVectors; ++v) {
@@ -262,16 +317,23 @@ template <int kVectors>
 inline int region_blocks(const RoiAlignSample* samples, int per_bin, int bins, float count,
                          const float* feature, int channels, int c0, float* out) {
   constexpr int kWidth = kVectors * kLanes, kStagedBins = 64;
-  alignas(32) float staged[kWidth * kStagedBins];
-  for (; c0 + kWidth <= channels; c0 += kWidth) {
-    float* rows = out + static_cast<long>(c0) * bins;
-    if (bins > kStagedBins) {
-      region_block<kVectors>(samples, per_bin, bins, count, feature, channels, c0, rows);
-    } else {
-      region_block<kVectors>(samples, per_bin, bins, count, feature, channels, c0, staged);
-      stream_copy(staged, rows, long(kWidth) * bins);
+  Stream pending;
+  if (bins > kStagedBins) {
+    for (; c0 + kWidth <= channels; c0 += kWidth) {
+      region_block<kVectors>(samples, per_bin, bins, count, feature, channels, c0,
+                             out + static_cast<long>(c0) * bins, &pending, 0);
     }
+    return c0;
   }
+  alignas(32) float staged[2][kWidth * kStagedBins];
+  const long floats = long(kWidth) * bins, lines_per_bin = (floats / 16 + bins - 1) / bins;
+  for (int k = 0; c0 + kWidth <= channels; c0 += kWidth, ++k) {
+    region_block<kVectors>(samples, per_bin, bins, count, feature, channels, c0, staged[k & 1],
+                           &pending, lines_per_bin);
+    pending.finish();
+    pending.start(staged[k & 1], out + static_cast<long>(c0) * bins, floats);
+  }
+  pending.finish();
   return c0;
 }
 
