@@ -255,13 +255,23 @@ void channels_last_plain(const float* chw, int channels, long plane, long p0, lo
 
 void roi_align_channels_last(const float* chw, int channels, long plane, long p0, long p1,
                              float* hwc) {
-  int done = 0;
 #if LWIT_ROI_ALIGN_X86
   if (kernels::active_isa() == kernels::Isa::kAvx512) {
-    done = roi_align_x86::avx512::channels_last(chw, channels, plane, p0, p1, hwc);
+    const int done = roi_align_x86::avx512::channels_last(chw, channels, plane, p0, p1, hwc);
+    if (done < channels) channels_last_plain(chw, channels, plane, p0, p1, done, hwc);
+    return;
+  }
+  if (kernels::active_isa() == kernels::Isa::kAvx2) {
+    // Whole 8 x 8 blocks; the pixels after them and the channels after the last 8-block
+    // plainly.
+    const long whole = roi_align_x86::avx2::channels_last(chw, channels, plane, p0, p1, hwc);
+    const int blocks = channels / 8 * 8;
+    if (blocks < channels) channels_last_plain(chw, channels, plane, p0, whole, blocks, hwc);
+    if (whole < p1) channels_last_plain(chw, channels, plane, whole, p1, 0, hwc);
+    return;
   }
 #endif
-  if (done < channels) channels_last_plain(chw, channels, plane, p0, p1, done, hwc);
+  channels_last_plain(chw, channels, plane, p0, p1, 0, hwc);
 }
 
 void roi_align_hwc(const RoiAlignShape& s, const float* feature_hwc, const float box[4],

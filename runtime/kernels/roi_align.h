@@ -46,7 +46,7 @@ void roi_align_hwc(const RoiAlignShape& shape, const float* feature_hwc, const f
 
 // The channels-last copy roi_align_hwc() reads: hwc[p * channels + c] = chw[c * plane + p]
 // for the pixels p in [p0, p1) of each channel plane (plane = height * width); a copy, no
-// arithmetic (16 x 16 register transposes with AVX-512).
+// arithmetic (16 x 16 register transposes with AVX-512, 8 x 8 with AVX2).
 void roi_align_channels_last(const float* chw, int channels, long plane, long p0, long p1,
                              float* hwc);
 

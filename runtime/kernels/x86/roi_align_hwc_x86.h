@@ -337,6 +337,21 @@ inline int region_blocks(const RoiAlignSample* samples, int per_bin, int bins, f
   return c0;
 }
 
+// As avx512::channels_last, 8 x 8 blocks of 8 channels (a last, partial pixel block
+// is left to the plain copy: returns the pixel where it starts).
+inline long channels_last(const float* chw, int channels, long plane, long p0, long p1, float* hwc) {
+  const long whole = p0 + (p1 - p0) / kLanes * kLanes;
+  for (long p = p0; p < whole; p += kLanes) {
+    for (int c = 0; c + kLanes <= channels; c += kLanes) {
+      __m256 r[kLanes];
+      for (int i = 0; i < kLanes; ++i) r[i] = _mm256_loadu_ps(chw + (c + i) * plane + p);
+      transpose(r);
+      for (int j = 0; j < kLanes; ++j) _mm256_storeu_ps(hwc + (p + j) * channels + c, r[j]);
+    }
+  }
+  return whole;
+}
+
 // As avx512::region: 64-channel blocks (8 accumulators of the 16 ymm), then 8-channel ones.
 inline int region(const RoiAlignSample* samples, int per_bin, int bins, float count,
                   const float* feature, int channels, float* out) {
