@@ -18,7 +18,7 @@ EPILOG = """By default the file also holds, for each 3x3 conv the runtime runs a
 convs), its transformed weights (`<conv>.weight_wf4`, layout 2 of weights/FORMAT.md), so that
 the runtime does not transform them on every call; they add about 84 MB (80.5 MiB) to the file.
 --no-winograd-weights leaves them out: a smaller file, on which the runtime transforms those
-weights per call (same results, bit for bit; ~15 ms more CPU per view).
+weights per call (same results, bit for bit; ~17 ms more CPU per view, measured at 1 thread).
 --quantize int8 (with --calibration) is reserved for the fixed-point runtime, a later
 issue: it is not implemented yet and is refused."""
 
