@@ -111,15 +111,13 @@ void region_samples(const RoiAlignShape& s, const float box[4], RoiAlignSample* 
 
 }  // namespace
 
-void roi_align(const RoiAlignShape& s, const float* feature, const float box[4],
-               RoiAlignSample* samples, float* out) {
-  region_samples(s, box, samples);
-  const int per_bin = s.sampling_ratio * s.sampling_ratio;
-  const float count = float(std::max(per_bin, 1));
-  const int plane = s.height * s.width;
-  const int bins = s.pooled_h * s.pooled_w;
-  for (int c = 0; c < s.channels; ++c) {
-    const float* in = feature + static_cast<long>(c) * plane;
+namespace {
+
+// Channels c0.. of roi_align(), plainly: torchvision's loop.
+void chw_channels(const RoiAlignSample* samples, int per_bin, int bins, float count,
+                  const float* feature, int channels, long plane, int c0, float* out) {
+  for (int c = c0; c < channels; ++c) {
+    const float* in = feature + c * plane;
     float* o = out + static_cast<long>(c) * bins;
     const RoiAlignSample* sample = samples;
     for (int b = 0; b < bins; ++b) {
@@ -131,6 +129,23 @@ void roi_align(const RoiAlignShape& s, const float* feature, const float box[4],
       o[b] = acc / count;
     }
   }
+}
+
+}  // namespace
+
+void roi_align(const RoiAlignShape& s, const float* feature, const float box[4],
+               RoiAlignSample* samples, float* out) {
+  region_samples(s, box, samples);
+  const int per_bin = s.sampling_ratio * s.sampling_ratio;
+  const float count = float(std::max(per_bin, 1));
+  const long plane = long(s.height) * s.width;
+  const int bins = s.pooled_h * s.pooled_w;
+#if LWIT_ROI_ALIGN_X86
+  if (kernels::active_isa() == kernels::Isa::kAvx512 && roi_align_x86::avx512::chw_rows(s, samples, feature, out)) {
+    return;
+  }
+#endif
+  chw_channels(samples, per_bin, bins, count, feature, s.channels, plane, 0, out);
 }
 
 namespace {

@@ -99,6 +99,8 @@ std::vector<int64_t> naive_nms(const std::vector<Box4>& boxes, const std::vector
 
 TEST_CASE("roi_align (CHW and channels-last bodies) equals the naive reference bit for bit") {
   std::mt19937 rng(7);
+  // The AVX-512 CHW body's row path takes the boxes inside the map whose x span is at most
+  // 32 pixels at pooled 7 / 14, ratio 1 / 2; the other boxes and ratios 3 and 5 fall back.
   // 5: the channels-last body's one-channel remainder only; 83: a 64-channel pass, a
   // 16-channel pass and a remainder; 133: two 64-channel passes and a remainder. Every
   // compiled copy of the channels-last body (plain, AVX2, AVX-512). Pooled 14 at ratio 5
@@ -125,28 +127,28 @@ TEST_CASE("roi_align (CHW and channels-last bodies) equals the naive reference b
             s.aligned = aligned;
             std::vector<lwit::RoiAlignSample> samples(s.samples());
             for (const auto& box : test_boxes(rng, 300.0f)) {
-              std::vector<float> fast(std::size_t(channels) * pooled * pooled, -1.0f);
-              std::vector<float> naive(fast.size(), -2.0f);
-              {
-                lwit_test::AllocationCounter counter;
-                lwit::roi_align(s, feature.data(), box.data(), samples.data(), fast.data());
-                CHECK(counter.count() == 0);
-              }
+              std::vector<float> naive(std::size_t(channels) * pooled * pooled, -2.0f);
               lwit::reference::roi_align(s, feature.data(), box.data(), naive.data());
               INFO("channels " << channels << " level " << level << " pooled " << pooled << " aligned "
                                << aligned << " ratio " << ratio << " box " << box[0] << "," << box[1]
                                << "," << box[2] << "," << box[3]);
-              CHECK(std::memcmp(fast.data(), naive.data(), fast.size() * sizeof(float)) == 0);
-              // The channels-last bodies on a transposed copy of the map.
+              // Every body on the CHW map and on a transposed (channels-last) copy of it.
               for (lwit::kernels::Isa isa : kAllIsas) {
                 if (!lwit::kernels::set_isa(isa)) continue;
+                std::vector<float> fast(naive.size(), -1.0f);
+                {
+                  lwit_test::AllocationCounter counter;
+                  lwit::roi_align(s, feature.data(), box.data(), samples.data(), fast.data());
+                  CHECK(counter.count() == 0);
+                }
+                INFO("body " << lwit::kernels::isa_name(isa));
+                CHECK(std::memcmp(fast.data(), naive.data(), fast.size() * sizeof(float)) == 0);
                 std::vector<float> from_hwc(fast.size(), -3.0f);
                 {
                   lwit_test::AllocationCounter counter;
                   lwit::roi_align_hwc(s, hwc.data(), box.data(), samples.data(), from_hwc.data());
                   CHECK(counter.count() == 0);
                 }
-                INFO("body " << lwit::kernels::isa_name(isa));
                 CHECK(std::memcmp(from_hwc.data(), naive.data(), fast.size() * sizeof(float)) == 0);
               }
               lwit::kernels::set_isa(initial);
