@@ -1,15 +1,15 @@
-// The AVX2 and AVX-512 bodies of roi_align_hwc() and of the channels-last copy, included
-// by kernels/roi_align.cpp only (x86-64 GCC/Clang; each body compiled for its ISA with a
-// target pragma, run only when kernels::active_isa() says the CPU has it). Built with
-// -ffp-contract=off: every multiply and add below rounds on its own, in the plain
-// body's order, so all bodies give the same bits.
+// The AVX2 and AVX-512 bodies of roi_align_hwc(), of the channels-last copy and (AVX-512)
+// of the CHW roi_align(), included by kernels/roi_align.cpp only (x86-64 GCC; each body
+// compiled for its ISA with a target pragma, run only when kernels::active_isa() says the
+// CPU has it). Built with -ffp-contract=off: every multiply and add below rounds on its
+// own, in the plain body's order, so all bodies give the same bits.
 //
-// A body takes whole vectors of channels and returns how many it did; the plain code
-// does the remainder. Per region and per block of kVectors vectors of channels, the bins
-// go in groups of one vector's width: each bin's channel vectors accumulate in registers
-// (acc = 0; per sample acc += ((w0 v0 + w1 v1) + w2 v2) + w3 v3; then acc / count), land
-// in a small bins x channels tile, and the tile is transposed in registers and stored
-// into the [channels, bins] output, masked for the last, partial group.
+// A channels-last body takes whole vectors of channels and returns how many it did; the
+// plain code does the remainder. Per region and per block of kVectors vectors of
+// channels, the bins go in groups of one vector's width: each bin's channel vectors
+// accumulate in registers (acc = 0; per sample acc += ((w0 v0 + w1 v1) + w2 v2) + w3 v3;
+// then acc / count), land in a small bins x channels tile, and the tile is transposed in
+// registers into the [channels, bins] output, masked for the last, partial group.
 #pragma once
 
 #include <immintrin.h>
