@@ -102,11 +102,11 @@ TEST_CASE("roi_align (CHW and channels-last bodies) equals the naive reference b
   // The AVX-512 CHW body's row path takes the boxes inside the map whose x span is at most
   // 32 pixels at pooled 7 / 14, ratio 1 / 2; the other boxes and ratios 3 and 5 fall back.
   // 5: the channels-last body's one-channel remainder only; 83: a 64-channel pass, a
-  // 16-channel pass and a remainder; 133: two 64-channel passes and a remainder. Every
-  // compiled copy of the channels-last body (plain, AVX2, AVX-512). Pooled 14 at ratio 5
+  // 16-channel pass and a remainder (several 64-channel passes: the 256-channel test
+  // below). Every compiled copy of each body (plain, AVX2, AVX-512, NEON). Pooled 14 at ratio 5
   // (70 sample columns) builds the sample table in two chunks of x coordinates.
   const lwit::kernels::Isa initial = lwit::kernels::active_isa();
-  for (int channels : {5, 83, 133}) {
+  for (int channels : {5, 83}) {
     for (int level = 0; level < 4; ++level) {
       const int size = 80 >> level;
       const std::vector<float> feature = random_vector(rng, std::size_t(channels) * size * size);
