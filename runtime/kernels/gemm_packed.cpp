@@ -60,15 +60,6 @@ void run_blocks(GemmBlock& p, Executor& executor, int block_n, int block_k, bool
   }
 }
 
-// Columns of a packed block: the scratch holds kGemmKc x kGemmNc floats, so with K below
-// kGemmKc (the trunk's 64-channel 1x1 convs, the stem) a block holds proportionally more
-// columns: a small layer takes fewer blocks, and fewer pack + compute barriers, which cost
-// more than its arithmetic on 2 threads. Block boundaries never change a result.
-int packed_block_columns(int K) {
-  const int kc = K < kGemmKc ? K : kGemmKc;
-  return int(std::size_t(kGemmKc) * kGemmNc / std::size_t(kc)) / kNr * kNr;
-}
-
 }  // namespace
 
 Status gemm_packed(int M, int N, int K, const float* A, int lda, const PackB& pack, float* C,
@@ -85,7 +76,7 @@ Status gemm_packed(int M, int N, int K, const float* A, int lda, const PackB& pa
   }
   GemmBlock p{M, N, K, A, lda, C, ldc, &epilogue, packed, 0, 0, 0, 0, 0};
   run_blocks(
-      p, executor, packed_block_columns(K), kGemmKc, /*panel_major=*/false,
+      p, executor, kGemmNc, kGemmKc, /*panel_major=*/false,
       [&](const GemmBlock& b, int panels) {
         parallel_for(executor, panels, 1, [&](int64_t begin, int64_t end) {
           for (int64_t q = begin; q < end; ++q) {

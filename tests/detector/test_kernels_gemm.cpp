@@ -73,7 +73,7 @@ const Case kCases[] = {
     {64, 100, 513, true, BiasAxis::kPerCol, false, true, 0},
     {100, 17, 1000, true, BiasAxis::kPerCol, false, true, 1},   // FC-like: rows = batch
     {2, 1100, 3, false, BiasAxis::kPerRow, false, false, 0},
-    {7, 4500, 64, false, BiasAxis::kPerRow, true, true, 0},    // small K: blocks of 2048 columns
+    {7, 4500, 64, false, BiasAxis::kPerRow, true, true, 0},    // small K, many N blocks
     {57, 1, 45, false, BiasAxis::kPerRow, true, true, 0},
 };
 
