@@ -4,7 +4,7 @@
 // fresh episode (not timed) and times one Agent::step.
 //
 //   BM_AgentStep/threads:N             the agent as lwit-run runs it (kAgentConcurrentWorkspaceBytes:
-//                                      side views two at a time when N >= 2)
+//                                      two one-thread lanes of views when N >= 2)
 //   BM_AgentStepSerialViews/threads:N  the minimum workspace (kAgentWorkspaceBytes): views one
 //                                      at a time, each with N threads inside
 //

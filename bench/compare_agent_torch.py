@@ -127,7 +127,7 @@ def main():
             cmd = [sys.executable, __file__, "--build", args.build, "--threads", str(threads), "--runs",
                    str(args.runs), "--episode", args.episode, "--frame", str(args.frame)]
             subprocess.run(cmd, env=env, check=True)
-        print("lwit step: BM_AgentStep (lwit-run's workspace: side views two at a time on >= 2 threads);"
+        print("lwit step: BM_AgentStep (lwit-run's workspace: views in two one-thread lanes on >= 2 threads);"
               " lwit serial views: the minimum workspace, views one at a time (the agent before);"
               " ratio: lwit step / torch step real time (< 1: lwit faster); best: the fastest repetition"
               " (the least disturbed on a loaded machine)")

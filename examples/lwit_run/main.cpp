@@ -76,8 +76,9 @@ int parse_args(int argc, char** argv, Args* args) {
 }
 
 // The caller's workspace: one allocation, made once, 64-byte aligned. The concurrent size
-// (a second detector arena): with --threads >= 2 the agent detects side views two at a
-// time. At 1 thread that arena is never touched, so its pages are never resident.
+// (a second detector arena and a region for the center's pyramid): with --threads >= 2 the
+// agent detects the views in two one-thread lanes. At 1 thread that extra memory is never
+// touched, so its pages are never resident.
 struct Workspace {
   static constexpr std::size_t kBytes = lwit::kAgentConcurrentWorkspaceBytes;
   void* data = nullptr;

@@ -4,8 +4,9 @@
 //   [AgentState, policy tables (kept)] [scratch: side views' detection | center context +
 //                                       policy / mask]
 //
-// With kAgentConcurrentWorkspaceBytes and an executor of >= 2 threads, the side views'
-// scratch is agent_plan::kLanes detector arenas side by side, one per concurrent lane.
+// With kAgentConcurrentWorkspaceBytes and an executor of >= 2 threads, the scratch is the
+// center's pyramid region and agent_plan::kLanes detector arenas, one per concurrent lane
+// (agent_plan.h: two lanes of 2.5 views each).
 #include "lwit/agent.h"
 
 #include <cstring>

@@ -1,6 +1,6 @@
 // The agent on frames (the full converted model, fixture model_ref): a whole (two-frame)
 // example episode runs without a heap allocation in both workspace layouts (the minimum,
-// views one at a time; and kAgentConcurrentWorkspaceBytes, side views two at a time) and
+// views one at a time; and kAgentConcurrentWorkspaceBytes, two one-thread lanes) and
 // gives bit-identical detections, masks and policy records for every layout, thread count
 // and executor. Agreement with torchvision and the reference policy is checked end to end
 // through lwit-run (check_pipeline.py).
