@@ -81,6 +81,11 @@ Status lane_work(Lanes& l, int lane, std::size_t* high_water) {
     Arena center = lane_arena(l, 1, agent_plan::kCenterAt);
     LWIT_RETURN_IF_ERROR(detect_proposals(w, l.frames[kCenter], center, serial_executor(), &l.center_proposals));
     track(agent_plan::kCenterAt, center);
+    // Lane 1's next views overwrite everything after C: the kept part must be inside it.
+    if (center.used() > agent_plan::kViewRegion) {
+      return Status::Error(StatusCode::kWorkspaceTooSmall, "agent: the center's proposals (%zu bytes) outgrew region C (%zu)",
+                           center.used(), agent_plan::kViewRegion);
+    }
     Arena up = lane_arena(l, 1, own);
     LWIT_RETURN_IF_ERROR(detect(w, l.frames[kUp], up, serial_executor(), &l.views[kUp], &side));
     track(own, up);
