@@ -36,13 +36,6 @@ bool conv2_winograd(const BottleneckWeights& w, const Conv2dShape& s2) {
   return winograd_conv3x3_applies(s2) && w.conv2.in_c <= trunk_plan::kBackboneWinogradMaxWidth;
 }
 
-// conv2 3x3 F(4,3): with the file's transformed weights when bound, else transformed here.
-Status conv2_f4(const ConvWeights& c, const Conv2dShape& s2, const float* x, const Conv2dEpilogue& ep,
-                float* y, Arena& arena, Executor& ex) {
-  return c.winograd_f4 ? winograd_conv3x3_transformed(kWinogradTileF4, s2, 1, x, c.winograd_f4, ep, y, arena, ex)
-                       : winograd_conv3x3(kWinogradTileF4, s2, x, c.weight, ep, y, arena, ex);
-}
-
 Status run_bottleneck(const BottleneckWeights& w, const float* x, int in_h, int in_w,
                       const BlockBuffers& buf, float* y, Arena& arena, Executor& ex) {
   Conv2dEpilogue relu;
@@ -54,7 +47,7 @@ Status run_bottleneck(const BottleneckWeights& w, const float* x, int in_h, int 
   relu.bias = w.conv2.bias;
   LWIT_RETURN_IF_ERROR(
       conv2_winograd(w, s2)
-          ? conv2_f4(w.conv2, s2, buf.t1, relu, buf.t2, arena, ex)
+          ? conv3x3_winograd_f4(w.conv2, s2, buf.t1, relu, buf.t2, arena, ex)
           : conv2d(s2, buf.t1, w.conv2.weight, relu, buf.t2, arena, ex));
   const int oh = s2.out_h(), ow = s2.out_w();
   const float* identity = x;

@@ -51,4 +51,11 @@ Status bind_conv_winograd_f4(const ModelFile& model, const char* prefix, ConvWei
   return Status::Ok();
 }
 
+Status conv3x3_winograd_f4(const ConvWeights& w, const Conv2dShape& shape, const float* input,
+                           const Conv2dEpilogue& epilogue, float* output, Arena& scratch, Executor& executor) {
+  return w.winograd_f4 ? winograd_conv3x3_transformed(kWinogradTileF4, shape, 1, input, w.winograd_f4, epilogue,
+                                                      output, scratch, executor)
+                       : winograd_conv3x3(kWinogradTileF4, shape, input, w.weight, epilogue, output, scratch, executor);
+}
+
 }  // namespace lwit

@@ -2,6 +2,9 @@
 // checks them by name and shape. Shared by every conv layer of the detector.
 #pragma once
 
+#include "core/arena.h"
+#include "kernels/conv2d.h"
+#include "lwit/executor.h"
 #include "lwit/model_file.h"
 #include "lwit/status.h"
 
@@ -29,5 +32,10 @@ Status bind_conv(const ModelFile& model, const char* prefix, int out_c, int in_c
 // 2) into out->winograd_f4 when the file has it; absent leaves it null (not an error); a
 // companion of another shape, dtype or layout is refused by name.
 Status bind_conv_winograd_f4(const ModelFile& model, const char* prefix, ConvWeights* out);
+
+// A 3x3 stride-1 conv as Winograd F(4,3): from the file's transformed weights when bound,
+// else transformed on this call (same results; the caller's scratch plan covers both).
+Status conv3x3_winograd_f4(const ConvWeights& w, const Conv2dShape& shape, const float* input,
+                           const Conv2dEpilogue& epilogue, float* output, Arena& scratch, Executor& executor);
 
 }  // namespace lwit

@@ -18,12 +18,6 @@ namespace lwit {
 // (trunk_plan.h plans the scratch of both, the per-call transform's included.)
 static bool fpn_layer_winograd(int level) { return level < trunk_plan::kFpnWinogradLevels; }
 
-static Status fpn_layer_f4(const ConvWeights& c, const Conv2dShape& s, const float* x, const Conv2dEpilogue& ep,
-                           float* y, Arena& arena, Executor& ex) {
-  return c.winograd_f4 ? winograd_conv3x3_transformed(kWinogradTileF4, s, 1, x, c.winograd_f4, ep, y, arena, ex)
-                       : winograd_conv3x3(kWinogradTileF4, s, x, c.weight, ep, y, arena, ex);
-}
-
 Status bind_fpn(const ModelFile& model, FpnWeights* out) {
   char name[96];
   for (int i = 0; i < 4; ++i) {
@@ -66,7 +60,7 @@ Status run_fpn(const FpnWeights& w, const BackboneOutputs& c, Arena& arena, Exec
     bias.bias = w.layer[l].bias;
     const Conv2dShape layer = conv_shape(kFpnChannels, h, wd, kFpnChannels, 3, 1, 1);
     st = fpn_layer_winograd(l)
-             ? fpn_layer_f4(w.layer[l], layer, inner[l], bias, out.level[l], arena, ex)
+             ? conv3x3_winograd_f4(w.layer[l], layer, inner[l], bias, out.level[l], arena, ex)
              : conv2d(layer, inner[l], w.layer[l].weight, bias, out.level[l], arena, ex);
   }
   if (st.ok()) {
