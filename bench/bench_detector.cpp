@@ -171,8 +171,9 @@ void BM_RpnFilter(benchmark::State& state) {
   std::vector<float> objectness(lwit::kTotalAnchors), deltas(4 * std::size_t(lwit::kTotalAnchors));
   {
     lwit::Arena a = stage_arena(s);
-    lwit::rpn_head(s.weights.rpn, s.context.pyramid, a, ex, objectness.data(),
-                   reinterpret_cast<float(*)[4]>(deltas.data()));
+    const lwit::Status st = lwit::rpn_head(s.weights.rpn, s.context.pyramid, a, ex, objectness.data(),
+                                           reinterpret_cast<float(*)[4]>(deltas.data()));
+    if (!st.ok()) return state.SkipWithError(st.message);
   }
   lwit::Proposals p;
   for (auto _ : state) {

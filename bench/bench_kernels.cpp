@@ -213,7 +213,10 @@ void BM_Winograd(benchmark::State& state) {
   lwit::Conv2dEpilogue ep;
   ep.bias = bias.data();
   ep.relu = true;
-  if (pre) lwit::winograd_transform_weights(tile, c, o, w.data(), u.data(), pool);
+  if (pre) {
+    const lwit::Status st = lwit::winograd_transform_weights(tile, c, o, w.data(), u.data(), pool);
+    if (!st.ok()) return state.SkipWithError(st.message);
+  }
   for (auto _ : state) {
     const lwit::Status st =
         pre ? lwit::winograd_conv3x3_transformed(tile, shape, batch, in.data(), u.data(), ep,
@@ -232,7 +235,8 @@ void BM_WinogradWeights(benchmark::State& state) {
   const auto w = filled(std::size_t(o) * c * 9);
   std::vector<float> u(lwit::winograd_weight_floats(tile, c, o));
   for (auto _ : state) {
-    lwit::winograd_transform_weights(tile, c, o, w.data(), u.data(), pool);
+    const lwit::Status st = lwit::winograd_transform_weights(tile, c, o, w.data(), u.data(), pool);
+    if (!st.ok()) state.SkipWithError(st.message);
     benchmark::DoNotOptimize(u.data());
   }
 }

@@ -49,4 +49,18 @@ class Arena {
   bool failed_ = false;
 };
 
+// Scoped reuse on every path: everything allocated from the arena after construction is
+// released when the scope ends, whichever return the function takes.
+class ArenaScope {
+ public:
+  explicit ArenaScope(Arena& arena) : arena_(arena), mark_(arena.mark()) {}
+  ~ArenaScope() { arena_.release(mark_); }
+  ArenaScope(const ArenaScope&) = delete;
+  ArenaScope& operator=(const ArenaScope&) = delete;
+
+ private:
+  Arena& arena_;
+  std::size_t mark_;
+};
+
 }  // namespace lwit

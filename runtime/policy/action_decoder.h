@@ -17,9 +17,9 @@ void action_decoder_instruction(const PolicyWeights& w, const float* s, PolicyEp
 
 // Updates state.adec_h/adec_c and writes p_action (kActions). The LSTM input is
 // [v_t; s_m; q^a; q^o]; its s_m part comes from action_decoder_instruction().
-// False when the arena is too small.
-bool action_decoder_step(const PolicyWeights& w, const float* v_t, const float* q_a,
-                         const float* q_o, PolicyEpisodeState& state, float* p_action,
-                         Arena& scratch, Executor& executor);
+// kWorkspaceTooSmall when the arena has less than kActionDecoderScratchBytes.
+Status action_decoder_step(const PolicyWeights& w, const float* v_t, const float* q_a,
+                           const float* q_o, PolicyEpisodeState& state, float* p_action,
+                           Arena& scratch, Executor& executor);
 
 }  // namespace lwit

@@ -16,12 +16,14 @@ void hier_attention_keys(const PolicyWeights& w, const float* s, PolicyEpisodeSt
   gemv(kD, kD, w.gate_weight, kD, s, nullptr, state.instr_gate_key, false, executor);
 }
 
-bool hier_attention(const ProjectedViews& views, const PolicyEpisodeState& state, float* v_t,
-                    float* view_gate, Arena& scratch) {
-  const std::size_t mark = scratch.mark();
+Status hier_attention(const ProjectedViews& views, const PolicyEpisodeState& state, float* v_t,
+                      float* view_gate, Arena& scratch) {
+  const ArenaScope scope(scratch);
   float* alpha = scratch.alloc<float>(kN);
   float* per_view = scratch.alloc<float>(kK * kD);  // v^k
-  if (scratch.failed()) return false;
+  if (scratch.failed()) {
+    return Status::Error(StatusCode::kWorkspaceTooSmall, "hierarchical attention: workspace too small");
+  }
   const int ld = views.columns;
   for (int k = 0; k < kK; ++k) {
     float* vk = per_view + k * kD;
@@ -45,8 +47,7 @@ bool hier_attention(const ProjectedViews& views, const PolicyEpisodeState& state
     view_gate[k] = sigmoid(dot(vk, state.instr_gate_key, kD));  // W_g s
     for (int j = 0; j < kD; ++j) v_t[j] += view_gate[k] * vk[j];
   }
-  scratch.release(mark);
-  return true;
+  return Status::Ok();
 }
 
 }  // namespace lwit

@@ -29,8 +29,8 @@ void hier_attention_keys(const PolicyWeights& w, const float* s, PolicyEpisodeSt
                          Executor& executor);
 
 // v_t (kD) and the view gates g^k (kK) from the keys of the current instruction.
-// Returns false when the arena is too small.
-bool hier_attention(const ProjectedViews& views, const PolicyEpisodeState& state, float* v_t,
-                    float* view_gate, Arena& scratch);
+// kWorkspaceTooSmall when the arena has less than kHierAttentionScratchBytes.
+Status hier_attention(const ProjectedViews& views, const PolicyEpisodeState& state, float* v_t,
+                      float* view_gate, Arena& scratch);
 
 }  // namespace lwit

@@ -25,10 +25,14 @@ void layer_step(const PolicyWeights::Lstm& l, int input, int active, const float
 
 }  // namespace
 
-bool encode_sequences(const PolicyWeights& w, const PolicyWeights::Lstm* layers,
-                      const int32_t* const* ids, const int* counts, int n, float* out,
-                      Arena& scratch, Executor& executor) {
-  const std::size_t mark = scratch.mark();
+Status encode_sequences(const PolicyWeights& w, const PolicyWeights::Lstm* layers,
+                        const int32_t* const* ids, const int* counts, int n, float* out,
+                        Arena& scratch, Executor& executor) {
+  if (n < 1 || n > kMaxSequences) {
+    return Status::Error(StatusCode::kInvalidArgument, "language encoder: %d sequences (1..%d)", n,
+                         kMaxSequences);
+  }
+  const ArenaScope scope(scratch);
   float* h0 = scratch.alloc<float>(kMaxSequences * kD);
   float* c0 = scratch.alloc<float>(kMaxSequences * kD);
   float* h1 = scratch.alloc<float>(kMaxSequences * kD);
@@ -36,7 +40,9 @@ bool encode_sequences(const PolicyWeights& w, const PolicyWeights::Lstm* layers,
   float* x = scratch.alloc<float>(kMaxSequences * kE);
   float* gates = scratch.alloc<float>(kMaxSequences * 4 * kD);
   float* gates_ih = scratch.alloc<float>(kMaxSequences * 4 * kD);
-  if (scratch.failed() || n < 1 || n > kMaxSequences) return false;
+  if (scratch.failed()) {
+    return Status::Error(StatusCode::kWorkspaceTooSmall, "language encoder: workspace too small");
+  }
   std::memset(h0, 0, sizeof(float) * n * kD);
   std::memset(c0, 0, sizeof(float) * n * kD);
   std::memset(h1, 0, sizeof(float) * n * kD);
@@ -64,8 +70,7 @@ bool encode_sequences(const PolicyWeights& w, const PolicyWeights::Lstm* layers,
     layer_step(layers[1], kD, active, h0, h1, c1, gates, gates_ih, executor);
   }
   for (int i = 0; i < n; ++i) std::memcpy(out + order[i] * kD, h1 + i * kD, kD * sizeof(float));
-  scratch.release(mark);
-  return true;
+  return Status::Ok();
 }
 
 }  // namespace lwit

@@ -21,9 +21,10 @@ constexpr std::size_t kLanguageEncoderScratchBytes =
     7 * kAlignment;
 
 // out[i * kD ..] = encoder(ids[i][0..counts[i])) for i < n (1 <= n <= kMaxSequences,
-// counts >= 1, ids valid vocabulary indices). Returns false when the arena is too small.
-bool encode_sequences(const PolicyWeights& w, const PolicyWeights::Lstm* layers,
-                      const int32_t* const* ids, const int* counts, int n, float* out,
-                      Arena& scratch, Executor& executor);
+// counts >= 1, ids valid vocabulary indices). kWorkspaceTooSmall when the arena has less
+// than kLanguageEncoderScratchBytes, kInvalidArgument for n out of range.
+Status encode_sequences(const PolicyWeights& w, const PolicyWeights::Lstm* layers,
+                        const int32_t* const* ids, const int* counts, int n, float* out,
+                        Arena& scratch, Executor& executor);
 
 }  // namespace lwit

@@ -24,10 +24,10 @@ void mask_decoder_tables(const PolicyWeights& w, PolicyTables* tables, Executor&
        executor);
 }
 
-bool mask_decoder(const PolicyWeights& w, const PolicyTables& tables, const float* x_t, int ld,
-                  int n, const float* s, const float* q_a, const float* q_o, float* p_mask,
-                  Arena& scratch, Executor& executor) {
-  const std::size_t mark = scratch.mark();
+Status mask_decoder(const PolicyWeights& w, const PolicyTables& tables, const float* x_t, int ld,
+                    int n, const float* s, const float* q_a, const float* q_o, float* p_mask,
+                    Arena& scratch, Executor& executor) {
+  const ArenaScope scope(scratch);
   // Feature-major (kD x n, n floats apart) except x_rows (n x kD) and the attention
   // weights (n x n, kN apart).
   float* keys = scratch.alloc<float>(kN * kD);      // W_q^T W_k X
@@ -38,20 +38,22 @@ bool mask_decoder(const PolicyWeights& w, const PolicyTables& tables, const floa
   float* key_bias = scratch.alloc<float>(kN);       // (W_k^T b_q) . x_j
   float* guide = scratch.alloc<float>(kMaskGuide);
   float* u = scratch.alloc<float>(kD);
-  if (scratch.failed()) return false;
+  if (scratch.failed()) {
+    return Status::Error(StatusCode::kWorkspaceTooSmall, "mask decoder: workspace too small");
+  }
 
-  // Through gemm (its scratch is taken after ours, and reserved by the caller); none of
-  // these can fail on these sizes.
+  // Through gemm (its scratch is taken after ours).
   GemmEpilogue none;
-  gemm(kD, n, kD, &tables.mdec_query_key[0][0], kD, x_t, ld, false, keys, n, none, scratch,
-       executor);
+  LWIT_RETURN_IF_ERROR(gemm(kD, n, kD, &tables.mdec_query_key[0][0], kD, x_t, ld, false, keys,
+                            n, none, scratch, executor));
   // weights[i][j] = softmax_j((x_i . keys_j + key_bias_j) / sqrt(d))
   //              = softmax_j(q_i . k_j / sqrt(d)).
   for (int c = 0; c < kD; ++c) {
     const float* xc = x_t + static_cast<int64_t>(c) * ld;
     for (int i = 0; i < n; ++i) x_rows[i * kD + c] = xc[i];
   }
-  gemm(n, n, kD, x_rows, kD, keys, n, false, weights, kN, none, scratch, executor);
+  LWIT_RETURN_IF_ERROR(
+      gemm(n, n, kD, x_rows, kD, keys, n, false, weights, kN, none, scratch, executor));
   gemv_t(kD, n, x_t, ld, tables.mdec_key_bias, key_bias, serial_executor());
   const float scale = std::sqrt(static_cast<float>(kD));
   for (int i = 0; i < n; ++i) {
@@ -60,14 +62,15 @@ bool mask_decoder(const PolicyWeights& w, const PolicyTables& tables, const floa
     softmax(row, n, row);
   }
   // attended[c][i] = sum_j x_t[c][j] weights[i][j]: X . weights^T.
-  gemm(kD, n, n, x_t, ld, weights, kN, true, attended, n, none, scratch, executor);
+  LWIT_RETURN_IF_ERROR(
+      gemm(kD, n, n, x_t, ld, weights, kN, true, attended, n, none, scratch, executor));
   // X^ = ReLU(W A^T + b) + X = ReLU((W W_v) attended + (W b_v + b)) + X (after the ReLU).
   GemmEpilogue fc;
   fc.bias = tables.mdec_fc_bias;
   fc.bias_axis = BiasAxis::kPerRow;
   fc.relu = true;
-  gemm(kD, n, kD, &tables.mdec_fc_value[0][0], kD, attended, n, false, x_hat, n, fc, scratch,
-       executor);
+  LWIT_RETURN_IF_ERROR(gemm(kD, n, kD, &tables.mdec_fc_value[0][0], kD, attended, n, false,
+                            x_hat, n, fc, scratch, executor));
   for (int c = 0; c < kD; ++c) {
     const float* xc = x_t + static_cast<int64_t>(c) * ld;
     float* out = x_hat + c * n;
@@ -81,8 +84,7 @@ bool mask_decoder(const PolicyWeights& w, const PolicyTables& tables, const floa
   gemv_t(kMaskGuide, kD, w.mdec_bilinear, kD, guide, u, executor);
   gemv_t(kD, n, x_hat, n, u, p_mask, serial_executor());  // p_mask[i] = x_hat_i . u
   for (int i = 0; i < n; ++i) p_mask[i] = sigmoid(p_mask[i]);
-  scratch.release(mark);
-  return true;
+  return Status::Ok();
 }
 
 }  // namespace lwit

@@ -16,11 +16,11 @@ constexpr std::size_t kMaskDecoderScratchBytes =
 // major: kD rows, ld floats apart; see ProjectedViews). The four linear layers run as two
 // folded products (tables: PolicyTables, mask_decoder_tables()), each one weight-major
 // gemm T . X (the d x d table streamed, the few detections packed), with the intermediates
-// feature-major too. Returns false when the arena is too small.
-// Takes kMaskDecoderScratchBytes + gemm_scratch_bytes() from the arena.
-bool mask_decoder(const PolicyWeights& w, const PolicyTables& tables, const float* x_t, int ld,
-                  int n, const float* s, const float* q_a, const float* q_o, float* p_mask,
-                  Arena& scratch, Executor& executor);
+// feature-major too. Takes kMaskDecoderScratchBytes + gemm_scratch_bytes() from the arena
+// (released before it returns); kWorkspaceTooSmall when the arena has less.
+Status mask_decoder(const PolicyWeights& w, const PolicyTables& tables, const float* x_t, int ld,
+                    int n, const float* s, const float* q_a, const float* q_o, float* p_mask,
+                    Arena& scratch, Executor& executor);
 
 // W_q^T W_k, W_k^T b_q, W W_v and W b_v + b (PolicyTables), row by row with gemv_t / gemv.
 void mask_decoder_tables(const PolicyWeights& w, PolicyTables* tables, Executor& executor);

@@ -82,11 +82,10 @@ Status Policy::begin_episode(const char* goal, const char* const* instructions, 
   }
   const int32_t* sequences[kLMax + 1];
   for (int i = 0; i <= count; ++i) sequences[i] = ids + i * kIdsPerText;
-  if (!encode_sequences(weights_, weights_.enc_goal, sequences, id_count, 1, encoded, arena, executor) ||
-      !encode_sequences(weights_, weights_.enc_instr, sequences + 1, id_count + 1, count,
-                        encoded + kD, arena, executor)) {
-    return workspace_too_small("begin_episode", workspace_bytes);
-  }
+  LWIT_RETURN_IF_ERROR(encode_sequences(weights_, weights_.enc_goal, sequences, id_count, 1,
+                                        encoded, arena, executor));
+  LWIT_RETURN_IF_ERROR(encode_sequences(weights_, weights_.enc_instr, sequences + 1, id_count + 1,
+                                        count, encoded + kD, arena, executor));
 
   // Commit.
   std::memset(&state_, 0, sizeof(state_));
@@ -153,9 +152,8 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
                   sizeof(float) * kF * views[k].count);
       row += views[k].count;
     }
-    // Cannot fail: the sizes are valid and the scratch was reserved above.
-    gemm(kD, total, kF, weights_.vis_proj.weight, kF, features, kF, true, projected_t, total,
-         relu_bias, arena, executor);
+    LWIT_RETURN_IF_ERROR(gemm(kD, total, kF, weights_.vis_proj.weight, kF, features, kF, true,
+                              projected_t, total, relu_bias, arena, executor));
   }
 
   result->done = false;
@@ -176,17 +174,20 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
     instruction_decoder_step(weights_, *tables_, s, state_, rec.p_instr_action,
                              rec.p_instr_object, gates, executor);
     substitute_nav(weights_, rec.p_instr_action, rec.p_instr_object, state_.prev_instr_action, q_a, q_o);
-    // The stages cannot fail: their scratch was reserved above.
-    hier_attention(projected, state_, v_t, rec.view_gate, arena);
-    action_decoder_step(weights_, v_t, q_a, q_o, state_, rec.p_action, arena, executor);
+    // The stages' scratch was reserved above, so these checks never fire after the episode
+    // state has started to change.
+    LWIT_RETURN_IF_ERROR(hier_attention(projected, state_, v_t, rec.view_gate, arena));
+    LWIT_RETURN_IF_ERROR(
+        action_decoder_step(weights_, v_t, q_a, q_o, state_, rec.p_action, arena, executor));
     rec.action = argmax(rec.p_action, kActions);
     rec.object = state_.prev_instr_object;
     rec.mask_det = -1;
     rec.p_mask_count = 0;
     if (weights_.action_kinds[rec.action] == ActionKind::kManip && views[kCenter].count > 0) {
-      mask_decoder(weights_, *tables_, projected.features_t + projected.first[kCenter],
-                   projected.columns, views[kCenter].count, s, q_a, q_o, rec.p_mask, arena,
-                   executor);
+      LWIT_RETURN_IF_ERROR(mask_decoder(weights_, *tables_,
+                                        projected.features_t + projected.first[kCenter],
+                                        projected.columns, views[kCenter].count, s, q_a, q_o,
+                                        rec.p_mask, arena, executor));
       rec.p_mask_count = views[kCenter].count;
       rec.mask_det = argmax(rec.p_mask, rec.p_mask_count);
     }

@@ -121,7 +121,8 @@ TEST_CASE("mask decoder matches the naive layer-by-layer equations") {
       lwit::Arena arena(workspace.data(), workspace.size());
       std::vector<float> p(lwit::kN, -1.0f);
       REQUIRE(lwit::mask_decoder(w, *tables, x_pos.data(), ld, n, s.data(), q_a.data(), q_o.data(),
-                                 p.data(), arena, *ex));
+                                 p.data(), arena, *ex)
+                  .ok());
       for (int i = 0; i < n; ++i) CHECK(std::fabs(p[i] - want[i]) <= 1e-5);
       if (first.empty()) {
         first = p;

@@ -18,7 +18,7 @@ enum class StatusCode : int {
   kInternal,
 };
 
-struct Status {
+struct [[nodiscard]] Status {
   StatusCode code = StatusCode::kOk;
   char message[200] = {};
 
