@@ -20,8 +20,6 @@ set(LWIT_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with torch and torchvisi
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
-find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-
 # Flags for every target of ours (not for third-party headers).
 add_library(lwit_warnings INTERFACE)
 target_compile_options(lwit_warnings INTERFACE -Wall -Wextra -Werror -Wno-error=deprecated-declarations)

@@ -10,7 +10,7 @@ set(CMAKE_C_COMPILER aarch64-linux-gnu-gcc)
 set(CMAKE_CXX_COMPILER aarch64-linux-gnu-g++)
 
 # Libraries come from the arm64 sysroot only. Headers and CMake package files may also
-# come from the host: Eigen and doctest are header-only and architecture-independent.
+# come from the host: doctest is header-only and architecture-independent.
 set(CMAKE_FIND_ROOT_PATH /usr/aarch64-linux-gnu)
 set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
 set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY ONLY)

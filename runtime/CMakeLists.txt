@@ -66,7 +66,7 @@ set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/kernels/dispatch.cpp PRO
 target_include_directories(lwit
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/weights/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(lwit PRIVATE lwit_warnings Eigen3::Eigen)
+target_link_libraries(lwit PRIVATE lwit_warnings)
 target_compile_options(lwit PRIVATE -fno-exceptions -fno-rtti)
 
 # The default thread pool: the one piece that allocates (its threads, once, when the

@@ -4,13 +4,13 @@
 # when everything is there. Needs root (or sudo) only when something is missing.
 #   scripts/setup.sh          what the build, tests, converter and demo need
 #   scripts/setup.sh --cross  also the aarch64 cross toolchain and qemu-user
-#                             (scripts/test-aarch64.sh; Eigen and doctest are header-only and
-#                             architecture-independent, so the host's serve the cross build)
+#                             (scripts/test-aarch64.sh; doctest is header-only and
+#                             architecture-independent, so the host's serves the cross build)
 set -euo pipefail
 
 PACKAGES=(
   build-essential cmake git pkg-config
-  libeigen3-dev libstb-dev doctest-dev libbenchmark-dev
+  libstb-dev doctest-dev libbenchmark-dev
   python3-numpy python3-torch python3-torchvision
   # Without it Debian's torch falls back to the reference BLAS and runs ~12x slower.
   libopenblas0-pthread

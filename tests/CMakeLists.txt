@@ -26,7 +26,7 @@ function(lwit_add_doctest name)
     endif()
   endforeach()
   add_executable(${name} ${T_SOURCES})
-  target_link_libraries(${name} PRIVATE lwit_test_support lwit lwit_warnings Eigen3::Eigen ${T_LIBS})
+  target_link_libraries(${name} PRIVATE lwit_test_support lwit lwit_warnings ${T_LIBS})
   target_compile_definitions(${name} PRIVATE
     LWIT_FIXTURES_DIR="${LWIT_FIXTURES_DIR}" LWIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_test(NAME ${name} COMMAND ${name})
