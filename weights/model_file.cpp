@@ -23,10 +23,10 @@ using weights_internal::Header;
 using weights_internal::kEntryBytes;
 using weights_internal::kMetaOffset;
 using weights_internal::kNameBytes;
+namespace entry = file_layout::entry;
 using weights_internal::load_u32;
 using weights_internal::load_u64;
 
-constexpr uint64_t kEntryReservedBegin = 112;
 
 bool host_is_little_endian() {
   const uint32_t one = 1;
@@ -114,13 +114,13 @@ Status check_entry(const uint8_t* base, const Header& h, uint32_t index, const c
 
   TensorView t;
   t.name = name;
-  const uint32_t dtype = load_u32(e + 64);
+  const uint32_t dtype = load_u32(e + entry::kDtype);
   t.dtype = static_cast<DType>(dtype);
-  t.ndim = load_u32(e + 68);
-  for (int i = 0; i < 4; ++i) t.shape[i] = load_u32(e + 72 + 4 * i);
-  const uint64_t offset = load_u64(e + 88);
-  t.bytes = load_u64(e + 96);
-  t.layout = load_u32(e + 108);
+  t.ndim = load_u32(e + entry::kNdim);
+  for (int i = 0; i < 4; ++i) t.shape[i] = load_u32(e + entry::kShape + 4 * i);
+  const uint64_t offset = load_u64(e + entry::kOffset);
+  t.bytes = load_u64(e + entry::kBytes);
+  t.layout = load_u32(e + entry::kLayout);
 
   const uint64_t elem = dtype_size(t.dtype);
   if (elem == 0) {
@@ -179,7 +179,7 @@ Status check_entry(const uint8_t* base, const Header& h, uint32_t index, const c
                          prev_name ? prev_name : "(none)",
                          static_cast<unsigned long long>(prev_end));
   }
-  if (!all_zero(e + kEntryReservedBegin, kEntryBytes - kEntryReservedBegin)) {
+  if (!all_zero(e + entry::kReservedBegin, kEntryBytes - entry::kReservedBegin)) {
     return Status::Error(StatusCode::kBadModel, "tensor %s: reserved bytes are not zero", name);
   }
   t.data = base + offset;
@@ -270,13 +270,13 @@ Status ModelFile::open(const void* data, std::size_t size, const OpenOptions& op
   for (uint32_t i = 0; i < h.tensor_count; ++i) {
     const uint8_t* e = table + uint64_t{i} * kEntryBytes;
     const char* name = reinterpret_cast<const char*>(e);
-    const uint64_t offset = load_u64(e + 88), bytes = load_u64(e + 96);
+    const uint64_t offset = load_u64(e + entry::kOffset), bytes = load_u64(e + entry::kBytes);
     if (!all_zero(base + prev_end, offset - prev_end)) {
       return Status::Error(StatusCode::kBadModel,
                            "tensor %s: padding before its data is not zero", name);
     }
     if (options.verify_data_checksums) {
-      const uint32_t stored_crc = load_u32(e + 104);
+      const uint32_t stored_crc = load_u32(e + entry::kCrc);
       const uint32_t data_crc = crc32(base + offset, bytes);
       if (data_crc != stored_crc) {
         return Status::Error(StatusCode::kBadModel,
@@ -302,12 +302,12 @@ TensorView ModelFile::tensor(uint32_t index) const {
   if (index >= count_) return t;
   const uint8_t* e = table_ + uint64_t{index} * kEntryBytes;
   t.name = reinterpret_cast<const char*>(e);
-  t.dtype = static_cast<DType>(load_u32(e + 64));
-  t.ndim = load_u32(e + 68);
-  for (int i = 0; i < 4; ++i) t.shape[i] = load_u32(e + 72 + 4 * i);
-  t.data = base_ + load_u64(e + 88);
-  t.bytes = load_u64(e + 96);
-  t.layout = load_u32(e + 108);
+  t.dtype = static_cast<DType>(load_u32(e + entry::kDtype));
+  t.ndim = load_u32(e + entry::kNdim);
+  for (int i = 0; i < 4; ++i) t.shape[i] = load_u32(e + entry::kShape + 4 * i);
+  t.data = base_ + load_u64(e + entry::kOffset);
+  t.bytes = load_u64(e + entry::kBytes);
+  t.layout = load_u32(e + entry::kLayout);
   return t;
 }
 

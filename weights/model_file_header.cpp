@@ -13,11 +13,12 @@ namespace weights_internal {
 namespace {
 
 constexpr uint32_t kVersion = 1;
-constexpr uint64_t kHeaderBytes = 128;
-constexpr uint64_t kMetaBytes = 256;
+constexpr uint64_t kHeaderBytes = file_layout::kHeaderBytes;
+constexpr uint64_t kMetaBytes = file_layout::kMetaBlockBytes;
 constexpr uint64_t kMetaUsedBytes = 120;  // fields; the rest is reserved (zero)
 constexpr uint32_t kMaxTensors = 65536;
-constexpr uint64_t kHeaderReservedBegin = 76, kHeaderCrcOffset = 124;
+namespace header = file_layout::header;
+constexpr uint64_t kHeaderReservedBegin = header::kReservedBegin, kHeaderCrcOffset = header::kHeaderCrc;
 
 Status bad(const char* what) { return Status::Error(StatusCode::kBadModel, "%s", what); }
 
@@ -30,18 +31,18 @@ float load_f32(const uint8_t* p) {
 
 Header parse_header(const uint8_t* h) {
   Header x;
-  x.version = load_u32(h + 8);
-  x.header_bytes = load_u32(h + 12);
-  x.file_bytes = load_u64(h + 16);
-  x.meta_offset = load_u64(h + 24);
-  x.meta_bytes = load_u32(h + 32);
-  x.tensor_count = load_u32(h + 36);
-  x.table_offset = load_u64(h + 40);
-  x.table_entry_bytes = load_u32(h + 48);
-  x.meta_crc = load_u32(h + 52);
-  x.data_offset = load_u64(h + 56);
-  x.data_bytes = load_u64(h + 64);
-  x.table_crc = load_u32(h + 72);
+  x.version = load_u32(h + header::kVersion);
+  x.header_bytes = load_u32(h + header::kHeaderBytesField);
+  x.file_bytes = load_u64(h + header::kFileBytes);
+  x.meta_offset = load_u64(h + header::kMetaOffset);
+  x.meta_bytes = load_u32(h + header::kMetaBytes);
+  x.tensor_count = load_u32(h + header::kTensorCount);
+  x.table_offset = load_u64(h + header::kTableOffset);
+  x.table_entry_bytes = load_u32(h + header::kTableEntryBytes);
+  x.meta_crc = load_u32(h + header::kMetaCrc);
+  x.data_offset = load_u64(h + header::kDataOffset);
+  x.data_bytes = load_u64(h + header::kDataBytes);
+  x.table_crc = load_u32(h + header::kTableCrc);
   x.header_crc = load_u32(h + kHeaderCrcOffset);
   return x;
 }

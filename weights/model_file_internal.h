@@ -6,13 +6,14 @@
 #include <cstdio>
 
 #include "lwit/model_file.h"
+#include "lwit/model_file_layout.h"
 
 namespace lwit {
 namespace weights_internal {
 
-constexpr uint64_t kMetaOffset = 128;
-constexpr uint64_t kEntryBytes = 128;  // one tensor-table entry
-constexpr uint32_t kNameBytes = 64;    // the name field of an entry, NUL-padded
+constexpr uint64_t kMetaOffset = file_layout::kMetaAt;
+constexpr uint64_t kEntryBytes = file_layout::kEntryBytes;  // one tensor-table entry
+constexpr uint32_t kNameBytes = uint32_t(file_layout::entry::kNameBytes);  // NUL-padded
 
 // The fixed header fields (offsets in FORMAT.md).
 struct Header {

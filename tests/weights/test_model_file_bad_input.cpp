@@ -12,6 +12,9 @@
 #include "lwit/model_file.h"
 #include "weight_file_buffer.h"
 
+namespace entry = lwit::file_layout::entry;
+namespace header = lwit::file_layout::header;
+
 using lwit::ModelFile;
 using lwit::Status;
 using lwit::StatusCode;
@@ -59,7 +62,7 @@ TEST_CASE("truncation anywhere is refused") {
   // Section and tensor boundaries.
   sizes.push_back(f.size() - 1);
   for (uint32_t i = 0; i < f.tensor_count(); ++i) {
-    const std::size_t off = f.u64(f.entry(i) + 88), bytes = f.u64(f.entry(i) + 96);
+    const std::size_t off = f.u64(f.entry(i) + entry::kOffset), bytes = f.u64(f.entry(i) + entry::kBytes);
     sizes.push_back(off);
     sizes.push_back(off + bytes);
     sizes.push_back(off + bytes - 1);
@@ -101,12 +104,12 @@ TEST_CASE("every single bit flip is refused") {
 TEST_CASE("without data checksums a data bit flip passes, a structure bit flip does not") {
   const FileBuffer f = small_file();
   FileBuffer g = f;
-  const std::size_t data = f.u64(f.entry_of("detector.backbone.body.conv1.weight") + 88);
+  const std::size_t data = f.u64(f.entry_of("detector.backbone.body.conv1.weight") + entry::kOffset);
   g.data()[data + 5] ^= 0x10;
   CHECK(open(g, false).ok());
   CHECK_FALSE(open(g, true).ok());
   g = f;
-  g.data()[f.entry(2) + 70] ^= 1;  // ndim of an entry
+  g.data()[f.entry(2) + entry::kNdim + 2] ^= 1;  // ndim of an entry
   CHECK_FALSE(open(g, false).ok());
   g = f;
   g.data()[data - 1] ^= 1;  // padding before a tensor (not under any checksum)
@@ -131,33 +134,33 @@ TEST_CASE("header fields: each refusal names the field") {
     g.fix_header_crc();
     expect_refused(g, "magic");
   }
-  expect_refused(header(8, 2, false), "version 2");
-  expect_refused(header(12, 64, false), "header_bytes is 64");
-  expect_refused(header(16, f.size() + 64, true), "file_bytes");
-  expect_refused(header(24, 192, true), "meta_offset is 192");
-  expect_refused(header(32, 128, false), "meta_bytes is 128");
-  expect_refused(header(48, 64, false), "table_entry_bytes is 64");
-  expect_refused(header(36, 0, false), "tensor_count is 0");
-  expect_refused(header(36, 65537, false), "tensor_count is 65537");
-  expect_refused(header(36, 0xFFFFFFFFu, false), "tensor_count is 4294967295");
-  expect_refused(header(36, 65536, false), "runs past the end");
-  expect_refused(header(40, f.table_offset() + 8, true), "table_offset");
-  expect_refused(header(40, 320, true), "table_offset");
-  expect_refused(header(40, ~uint64_t{63}, true), "table_offset");
-  expect_refused(header(40, f.size(), true), "runs past the end");
-  expect_refused(header(56, f.data_offset() + 8, true), "data_offset");
-  expect_refused(header(56, f.data_offset() - 64, true), "data_offset");
-  expect_refused(header(56, ~uint64_t{63}, true), "data_offset");
-  expect_refused(header(64, f.size(), true), "data_bytes");
-  expect_refused(header(64, 0, true), "data_bytes");
-  expect_refused(header(100, 1, false), "header reserved bytes");
+  expect_refused(header(header::kVersion, 2, false), "version 2");
+  expect_refused(header(header::kHeaderBytesField, 64, false), "header_bytes is 64");
+  expect_refused(header(header::kFileBytes, f.size() + 64, true), "file_bytes");
+  expect_refused(header(header::kMetaOffset, 192, true), "meta_offset is 192");
+  expect_refused(header(header::kMetaBytes, 128, false), "meta_bytes is 128");
+  expect_refused(header(header::kTableEntryBytes, 64, false), "table_entry_bytes is 64");
+  expect_refused(header(header::kTensorCount, 0, false), "tensor_count is 0");
+  expect_refused(header(header::kTensorCount, 65537, false), "tensor_count is 65537");
+  expect_refused(header(header::kTensorCount, 0xFFFFFFFFu, false), "tensor_count is 4294967295");
+  expect_refused(header(header::kTensorCount, 65536, false), "runs past the end");
+  expect_refused(header(header::kTableOffset, f.table_offset() + 8, true), "table_offset");
+  expect_refused(header(header::kTableOffset, 320, true), "table_offset");
+  expect_refused(header(header::kTableOffset, ~uint64_t{63}, true), "table_offset");
+  expect_refused(header(header::kTableOffset, f.size(), true), "runs past the end");
+  expect_refused(header(header::kDataOffset, f.data_offset() + 8, true), "data_offset");
+  expect_refused(header(header::kDataOffset, f.data_offset() - 64, true), "data_offset");
+  expect_refused(header(header::kDataOffset, ~uint64_t{63}, true), "data_offset");
+  expect_refused(header(header::kDataBytes, f.size(), true), "data_bytes");
+  expect_refused(header(header::kDataBytes, 0, true), "data_bytes");
+  expect_refused(header(header::kReservedBegin + 24, 1, false), "header reserved bytes");
   {
     FileBuffer g = f;
     g.data()[20] ^= 1;  // without the fix-up the header checksum answers
     expect_refused(g, "header checksum mismatch");
   }
   {  // fewer entries: the dropped entry is left in what is now padding before the data
-    FileBuffer g = header(36, f.tensor_count() - 1, false);
+    FileBuffer g = header(header::kTensorCount, f.tensor_count() - 1, false);
     g.fix_table_crc();
     expect_refused(g, "padding between the meta, table and data sections");
   }
@@ -246,30 +249,30 @@ TEST_CASE("tensor table entries") {
     g.fix_table_crc();
     return g;
   };
-  const uint64_t offset = f.u64(e + 88), bytes = f.u64(e + 96);
+  const uint64_t offset = f.u64(e + entry::kOffset), bytes = f.u64(e + entry::kBytes);
 
-  expect_refused(entry_u32(64, 6), "unknown dtype 6");
-  expect_refused(entry_u32(64, 1), "bytes is 192, i8 [4,3,2,2] needs 48");
-  expect_refused(entry_u32(68, 5), "ndim 5, at most 4");
-  expect_refused(entry_u32(68, 3), "unused dim 3 is 2, must be 0");
-  expect_refused(entry_u32(76, 0), "dim 1 is 0");
-  expect_refused(entry_u32(72, 5), "bytes is 192, f32 [5,3,2,2] needs 240");
+  expect_refused(entry_u32(entry::kDtype, 6), "unknown dtype 6");
+  expect_refused(entry_u32(entry::kDtype, 1), "bytes is 192, i8 [4,3,2,2] needs 48");
+  expect_refused(entry_u32(entry::kNdim, 5), "ndim 5, at most 4");
+  expect_refused(entry_u32(entry::kNdim, 3), "unused dim 3 is 2, must be 0");
+  expect_refused(entry_u32(entry::kShape + 4, 0), "dim 1 is 0");
+  expect_refused(entry_u32(entry::kShape, 5), "bytes is 192, f32 [5,3,2,2] needs 240");
   {
     FileBuffer g = f;
-    for (int i = 0; i < 4; ++i) g.put_u32(e + 72 + 4 * i, 0xFFFFFFFFu);
+    for (int i = 0; i < 4; ++i) g.put_u32(e + entry::kShape + 4 * i, 0xFFFFFFFFu);
     g.fix_table_crc();
     expect_refused(g, "shape overflows 64 bits");
   }
-  expect_refused(entry_u64(96, bytes + 4), "bytes is 196");
-  expect_refused(entry_u64(88, offset + 4), "is not 64-aligned");
-  expect_refused(entry_u64(88, f.size()), "outside the data section");
-  expect_refused(entry_u64(88, f.size() - 64), "outside the data section");
-  expect_refused(entry_u64(88, ~uint64_t{63}), "outside the data section");
-  expect_refused(entry_u64(88, f.table_offset()), "outside the data section");
-  expect_refused(entry_u32(104, f.u32(e + 104) ^ 1), "data checksum mismatch");
-  expect_refused(entry_u32(120, 9), "reserved bytes are not zero");
+  expect_refused(entry_u64(entry::kBytes, bytes + 4), "bytes is 196");
+  expect_refused(entry_u64(entry::kOffset, offset + 4), "is not 64-aligned");
+  expect_refused(entry_u64(entry::kOffset, f.size()), "outside the data section");
+  expect_refused(entry_u64(entry::kOffset, f.size() - 64), "outside the data section");
+  expect_refused(entry_u64(entry::kOffset, ~uint64_t{63}), "outside the data section");
+  expect_refused(entry_u64(entry::kOffset, f.table_offset()), "outside the data section");
+  expect_refused(entry_u32(entry::kCrc, f.u32(e + entry::kCrc) ^ 1), "data checksum mismatch");
+  expect_refused(entry_u32(entry::kReservedBegin + 8, 9), "reserved bytes are not zero");
   {
-    const Status s = open(entry_u32(104, f.u32(e + 104) ^ 1));
+    const Status s = open(entry_u32(entry::kCrc, f.u32(e + entry::kCrc) ^ 1));
     CHECK(contains(s.message, kName));
   }
 }
@@ -288,7 +291,7 @@ TEST_CASE("layout 1 entries: 2 dims, bytes of whole 32-row panels") {
     return g;
   };
   const char* const kFc = "test.fc_panels";  // f32 [5, 3] in layout 1: one panel, 384 bytes
-  REQUIRE(f.u64(f.entry_of(kFc) + 96) == 384);
+  REQUIRE(f.u64(f.entry_of(kFc) + entry::kBytes) == 384);
   expect_refused(mutated(kFc, 96, 380, true), "tensor test.fc_panels: bytes is 380, f32 [5,3] in layout fc-panels-32 needs 384");
   expect_refused(mutated(kFc, 108, 0), "tensor test.fc_panels: bytes is 384, f32 [5,3] needs 60");
   expect_refused(mutated(kFc, 72, 33), "bytes is 384, f32 [33,3] in layout fc-panels-32 needs 768");
@@ -302,7 +305,7 @@ TEST_CASE("layout 1 entries: 2 dims, bytes of whole 32-row panels") {
   {
     // numel x 4 fits 64 bits, the padded panels do not: (2^32 - 31) rows -> 2^32, x 2^30 x 4.
     FileBuffer g = mutated(kFc, 72, 0xFFFFFFE1u);
-    g.put_u32(g.entry_of(kFc) + 76, 1u << 30);
+    g.put_u32(g.entry_of(kFc) + entry::kShape + 4, 1u << 30);
     g.fix_table_crc();
     expect_refused(g, "tensor test.fc_panels: shape overflows 64 bits");
   }
@@ -322,7 +325,7 @@ TEST_CASE("layout 2 entries: f32 [out,in,3,3], bytes of 36 padded planes") {
     return g;
   };
   const char* const kWf4 = "test.conv3x3.weight_wf4";  // f32 [2,3,3,3]: 36 x (6 + 16) x 4 bytes
-  REQUIRE(f.u64(f.entry_of(kWf4) + 96) == 3168);
+  REQUIRE(f.u64(f.entry_of(kWf4) + entry::kBytes) == 3168);
   expect_refused(mutated(kWf4, 96, 3164, true),
                  "tensor test.conv3x3.weight_wf4: bytes is 3164, f32 [2,3,3,3] in layout winograd-f4 needs 3168");
   expect_refused(mutated(kWf4, 108, 0), "tensor test.conv3x3.weight_wf4: bytes is 3168, f32 [2,3,3,3] needs 216");
@@ -330,7 +333,7 @@ TEST_CASE("layout 2 entries: f32 [out,in,3,3], bytes of 36 padded planes") {
   // [3, 2, 3, 3] has the same out x in: the same bytes are valid (require tells them apart).
   {
     FileBuffer g = mutated(kWf4, 72, 3);
-    g.put_u32(g.entry_of(kWf4) + 76, 2);
+    g.put_u32(g.entry_of(kWf4) + entry::kShape + 4, 2);
     g.fix_table_crc();
     CHECK(open(g).ok());
   }
@@ -346,7 +349,7 @@ TEST_CASE("layout 2 entries: f32 [out,in,3,3], bytes of 36 padded planes") {
   {
     // numel x 4 = 2^57 x 36 fits 64 bits, the 36 planes of 2^57 + 16 floats do not.
     FileBuffer g = mutated(kWf4, 72, 1u << 31);
-    g.put_u32(g.entry_of(kWf4) + 76, 1u << 26);
+    g.put_u32(g.entry_of(kWf4) + entry::kShape + 4, 1u << 26);
     g.fix_table_crc();
     expect_refused(g, "tensor test.conv3x3.weight_wf4: shape overflows 64 bits");
   }

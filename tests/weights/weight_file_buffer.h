@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "lwit/model_file.h"
+#include "lwit/model_file_layout.h"
 
 namespace lwit_test {
 
@@ -68,10 +69,10 @@ class FileBuffer {
   }
 
   // Header fields (FORMAT.md).
-  uint32_t tensor_count() const { return u32(36); }
-  uint64_t table_offset() const { return u64(40); }
-  uint64_t data_offset() const { return u64(56); }
-  std::size_t entry(uint32_t i) const { return table_offset() + 128u * i; }
+  uint32_t tensor_count() const { return u32(lwit::file_layout::header::kTensorCount); }
+  uint64_t table_offset() const { return u64(lwit::file_layout::header::kTableOffset); }
+  uint64_t data_offset() const { return u64(lwit::file_layout::header::kDataOffset); }
+  std::size_t entry(uint32_t i) const { return table_offset() + lwit::file_layout::kEntryBytes * i; }
   // Table index of a tensor by name, or -1.
   int index_of(const char* name) const {
     for (uint32_t i = 0; i < tensor_count(); ++i) {
@@ -86,18 +87,24 @@ class FileBuffer {
   }
 
   // Recompute the checksums (innermost first) so a mutation passes them.
-  void fix_header_crc() { put_u32(124, lwit::crc32(data_, 124)); }
+  void fix_header_crc() {
+    using namespace lwit::file_layout;
+    put_u32(header::kHeaderCrc, lwit::crc32(data_, header::kHeaderCrc));
+  }
   void fix_meta_crc() {
-    put_u32(52, lwit::crc32(data_ + 128, 256));
+    using namespace lwit::file_layout;
+    put_u32(header::kMetaCrc, lwit::crc32(data_ + kMetaAt, kMetaBlockBytes));
     fix_header_crc();
   }
   void fix_table_crc() {
-    put_u32(72, lwit::crc32(data_ + table_offset(), 128u * tensor_count()));
+    put_u32(lwit::file_layout::header::kTableCrc,
+            lwit::crc32(data_ + table_offset(), lwit::file_layout::kEntryBytes * tensor_count()));
     fix_header_crc();
   }
   void fix_tensor_crc(uint32_t i) {
     const std::size_t e = entry(i);
-    put_u32(e + 104, lwit::crc32(data_ + u64(e + 88), u64(e + 96)));
+    namespace entry = lwit::file_layout::entry;
+    put_u32(e + entry::kCrc, lwit::crc32(data_ + u64(e + entry::kOffset), u64(e + entry::kBytes)));
     fix_table_crc();
   }
 
