@@ -1,6 +1,7 @@
 """The detector side of the converter: the torchvision model of SPEC section 2 (the source
 of the expected tensor names and shapes), old→new key names, and BatchNorm folding."""
 import re
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -24,17 +25,39 @@ FC_PANEL_TENSORS = (
 )
 
 
-# The 3x3 convs the runtime runs as Winograd F(4,3) (runtime/detector/backbone.cpp
-# conv2_winograd: the stride-1 bottleneck conv2s at most trunk_plan::kBackboneWinogradMaxWidth
-# = 256 wide, i.e. layer1's blocks and the blocks >= 1 of layer2 and layer3; fpn.cpp
-# fpn_layer_winograd: the layer blocks of the trunk_plan::kFpnWinogradLevels = 3 finest
-# levels). Each gets a companion `<conv>.weight_wf4` in layout 2, its weight transformed
-# at conversion so that the runtime does not transform it on every call.
-WINOGRAD_F4_CONVS = tuple(
-    [f"detector.backbone.body.layer1.{b}.conv2" for b in range(3)]
-    + [f"detector.backbone.body.layer2.{b}.conv2" for b in range(1, 4)]
-    + [f"detector.backbone.body.layer3.{b}.conv2" for b in range(1, 6)]
-    + [f"detector.backbone.fpn.layer_blocks.{i}.0" for i in range(3)])
+# The runtime decides which 3x3 convs run as Winograd F(4,3), by two constants of
+# runtime/detector/trunk_plan.h (backbone.cpp conv2_winograd: the stride-1 bottleneck conv2s
+# at most kBackboneWinogradMaxWidth wide; fpn.cpp fpn_layer_winograd: the layer blocks of
+# the kFpnWinogradLevels finest levels). The converter reads those constants from the
+# header rather than repeating the decision. Each such conv gets a companion
+# `<conv>.weight_wf4` in layout 2, its weight transformed at conversion so that the runtime
+# does not transform it on every call.
+TRUNK_PLAN_H = Path(__file__).resolve().parents[2] / "runtime" / "detector" / "trunk_plan.h"
+RESNET50_BLOCKS = (3, 4, 6, 3)  # bottlenecks per layer; layer i's conv2 is 64 * 2^(i-1) wide
+
+
+def trunk_plan_constant(name, header=TRUNK_PLAN_H):
+    """The value of `constexpr int NAME = <int>;` in runtime/detector/trunk_plan.h."""
+    found = re.findall(rf"constexpr\s+int\s+{name}\s*=\s*(\d+)\s*;", header.read_text())
+    if len(found) != 1:
+        raise RuntimeError(f"{header}: expected one 'constexpr int {name} = N;', found {len(found)}")
+    return int(found[0])
+
+
+def winograd_f4_convs(max_width, fpn_levels):
+    """The convs the runtime runs as Winograd F(4,3), given trunk_plan.h's two constants.
+    Block 0 of layers 2..4 has a stride-2 conv2 (torchvision's ResNet v1.5)."""
+    convs = []
+    for layer, blocks in enumerate(RESNET50_BLOCKS, start=1):
+        if 64 << (layer - 1) > max_width:
+            continue
+        first = 0 if layer == 1 else 1
+        convs += [f"detector.backbone.body.layer{layer}.{b}.conv2" for b in range(first, blocks)]
+    return tuple(convs + [f"detector.backbone.fpn.layer_blocks.{i}.0" for i in range(fpn_levels)])
+
+
+WINOGRAD_F4_CONVS = winograd_f4_convs(trunk_plan_constant("kBackboneWinogradMaxWidth"),
+                                      trunk_plan_constant("kFpnWinogradLevels"))
 
 
 def winograd_f4_name(conv):

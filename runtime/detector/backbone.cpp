@@ -30,8 +30,8 @@ struct BlockBuffers {
 // conv2 runs Winograd F(4,3) where it is stride 1 and at most 256 wide (layer1..3; faster
 // there than im2col, bench_kernels; layer4's 512-wide 10x10 stays on conv2d). trunk_plan.h
 // plans its scratch (the per-call weight transform's included, so a file without the
-// transformed weights runs in the same workspace). The converter's
-// detector.WINOGRAD_F4_CONVS lists the same convs.
+// transformed weights runs in the same workspace). The converter derives the list of these
+// convs from trunk_plan.h's constants (converters/lwit/detector.py).
 bool conv2_winograd(const BottleneckWeights& w, const Conv2dShape& s2) {
   return winograd_conv3x3_applies(s2) && w.conv2.in_c <= trunk_plan::kBackboneWinogradMaxWidth;
 }

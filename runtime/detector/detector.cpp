@@ -27,8 +27,7 @@ Status bind_detector(const ModelFile& model, DetectorWeights* out) {
   LWIT_RETURN_IF_ERROR(bind_box_head(model, &out->box_head));
   LWIT_RETURN_IF_ERROR(bind_mask_head(model, &out->mask_head));
   // Every setting is assigned here, those not in the file (min_size) from the configs'
-  // defaults: *out may be raw memory (the agent's zeroed workspace), where the member
-  // initialisers never ran.
+  // defaults, so that binding does not depend on how *out was constructed.
   RpnConfig& rpn = out->rpn_config;
   rpn = RpnConfig();
   rpn.pre_nms_top_n = int(meta.rpn_pre_nms_top_n);
@@ -88,23 +87,6 @@ Status allocate_and_propose(const DetectorWeights& weights, const FpnFeatures& p
 }
 
 }  // namespace
-
-Status detect_from_pyramid(const DetectorWeights& weights, const FpnFeatures& pyramid, Arena& arena,
-                           Executor& executor, ViewDetections* out, DetectorContext* context) {
-  if (out == nullptr || context == nullptr) {
-    return Status::Error(StatusCode::kInvalidArgument, "detect: null output or context");
-  }
-  const std::size_t mark = arena.mark();
-  Proposals* proposals = nullptr;
-  Status status = allocate_and_propose(weights, pyramid, arena, executor, &proposals);
-  if (status.ok()) status = box_branch(weights, pyramid, *proposals, arena, executor, out, context);
-  arena.release(mark);
-  if (!status.ok()) {
-    out->count = 0;
-    context->count = 0;
-  }
-  return status;
-}
 
 Status detect_proposals(const DetectorWeights& weights, const uint8_t* rgb, Arena& arena, Executor& executor,
                         ViewProposals* out) {

@@ -80,12 +80,6 @@ struct DetectorContext {
 Status detect(const DetectorWeights& weights, const uint8_t* rgb, Arena& arena, Executor& executor,
               ViewDetections* out, DetectorContext* context);
 
-// The heads alone over an existing pyramid (detect() after the trunk; used by the tests to
-// feed a reference pyramid). Needs kHeadsArenaBytes free; releases them all. The context's
-// pyramid is `pyramid` (not copied: it must outlive the context).
-Status detect_from_pyramid(const DetectorWeights& weights, const FpnFeatures& pyramid, Arena& arena,
-                           Executor& executor, ViewDetections* out, DetectorContext* context);
-
 // detect() in two halves, for a caller that runs them apart (the agent's concurrent
 // lanes: one lane's trunk while another runs a box branch). Together they compute exactly
 // what detect() does (detect() is the two in a row).

@@ -35,12 +35,10 @@
 
 namespace lwit {
 
-// The 3x3 convs of the batched head run as Winograd F(2,3) (kernels/winograd_conv3x3.h;
-// 2.25x fewer multiplies than direct). Measured on view12's 32 masks, 1 thread, CPU time
-// (loaded machine): direct (conv2d_batched over all RoIs) 247 ms, F(2,3) 177 ms, F(4,3)
-// 252 ms (14x14 pads to 16x16 in 4x4 tiles); with the Winograd kernel of 1e7614f F(2,3)
-// 138 ms, F(4,3) 151 ms and 10 MB more arena. F(2,3) keeps torchvision parity
-// (test_mask_batch: probabilities within 2.5e-6; mask_for's direct convs 6.1e-6, F(4,3) 8.5e-6).
+// The 3x3 convs of the batched head run as Winograd F(2,3) (kernels/winograd_conv3x3.h):
+// 2.25x fewer multiplies than direct, and on 14x14 maps faster than F(4,3), whose 4x4
+// tiles pad to 16x16 and need more arena. F(2,3) stays within test_mask_batch's torchvision
+// tolerance.
 constexpr int kMaskWinogradTile = 2;
 
 // Detections per pass through the head: a whole view's (kN), so that each conv's weights

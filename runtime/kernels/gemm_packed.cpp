@@ -33,8 +33,8 @@ Status check_operands(int M, int N, int K, const float* A, int lda, float* C, in
 // the body runs every (row block, panel group) item. p.packed / p.panel_stride locate the
 // block's first panel: set here for the scratch block, by `locate` for a prepacked B.
 // panel_major orders the items panel group first: a prepacked B block is read from memory,
-// not freshly packed into L2, so each thread keeps only its own panel groups there (with one
-// thread, row-major order thrashed L2 on fc6: 216 -> 181 ms). Packed blocks keep row order.
+// not freshly packed into L2, so each thread keeps only its own panel groups there (row-major
+// order thrashes L2 on fc6). Packed blocks keep row order.
 template <typename Pack, typename Locate>
 void run_blocks(GemmBlock& p, Executor& executor, int block_n, int block_k, bool panel_major,
                 const Pack& pack, const Locate& locate) {

@@ -16,7 +16,7 @@
 // alignment: it is aligned inside) and the tables memory given to bind() (kept: products of
 // the weights that bind() computes once, tables(); kPolicyTablesBytes, about 3 MiB, any
 // alignment). The episode state lives in the Policy object itself (a plain struct,
-// state(); a Policy is a few KB). Results are bit-identical for any executor / thread
+// state(); sizeof(Policy) is about 100 KB). Results are bit-identical for any executor / thread
 // count. step() with caller-filled ViewDetections is the "bring your own perception" path.
 #pragma once
 
