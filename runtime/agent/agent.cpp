@@ -5,8 +5,8 @@
 //                                       policy / mask]
 //
 // With kAgentConcurrentWorkspaceBytes and an executor of >= 2 threads, the scratch is the
-// center's pyramid region and agent_plan::kLanes detector arenas, one per concurrent lane
-// (agent_plan.h: two lanes of 2.5 views each).
+// center's pyramid region and two detector arenas, one per concurrent lane (agent_plan.h:
+// two lanes of 2.5 views each). agent_plan.h's tables place every call's arena.
 #include "lwit/agent.h"
 
 #include <cstring>
@@ -40,9 +40,27 @@ uint8_t* align_ptr(void* p) {
 // Side views in SPEC order (the serial layout detects them in this order).
 constexpr int kSideViews[] = {kLeft, kRight, kUp, kDown};
 
+namespace concurrent = agent_plan::concurrent;
+
+// An arena over exactly the bytes of a plan's use, and the furthest scratch byte it touched.
+Arena use_arena(uint8_t* scratch, const agent_plan::Use& use) { return Arena(scratch + use.at, use.bytes); }
+void track(const agent_plan::Use& use, const Arena& arena, std::size_t* high_water) {
+  if (use.at + arena.high_water() > *high_water) *high_water = use.at + arena.high_water();
+}
+
+// What detect_proposals() keeps must fit the plan's kept use: the uses after it overwrite
+// what lies beyond.
+Status check_kept(const Arena& arena, const agent_plan::Use& kept, const char* view) {
+  if (arena.used() > kept.bytes) {
+    return Status::Error(StatusCode::kWorkspaceTooSmall,
+                         "agent: the %s view's proposals (%zu bytes) outgrew their plan (%zu)", view,
+                         arena.used(), kept.bytes);
+  }
+  return Status::Ok();
+}
+
 // The concurrent layout's lanes (agent_plan.h): the views' detections and statuses, what
-// phase 2 continues from (the center's and down's proposals, down's arena), each lane's
-// memory use.
+// phase 2 continues from (the center's and down's proposals), each lane's memory use.
 struct Lanes {
   const DetectorWeights* weights;
   const uint8_t* const* frames;
@@ -51,56 +69,44 @@ struct Lanes {
   uint8_t* scratch;
   int phase;
   ViewProposals center_proposals, down_proposals;
-  Arena down_arena;  // lane 1's, down's proposals at its start
-  Status status[agent_plan::kLanes];
-  std::size_t high_water[agent_plan::kLanes];  // the furthest scratch byte each lane touched
+  Status status[concurrent::kLanes];
+  std::size_t high_water[concurrent::kLanes];  // the furthest scratch byte each lane touched
 };
 
-// An arena over the scratch from `at` to the end of `lane`'s region.
-Arena lane_arena(const Lanes& l, int lane, std::size_t at) {
-  return Arena(l.scratch + at, agent_plan::kLaneAt[lane] + agent_plan::kLaneBytes - at);
-}
-
-Status lane_work(Lanes& l, int lane, std::size_t* high_water) {
+Status lane_phase1(Lanes& l, int lane, std::size_t* high_water) {
   const DetectorWeights& w = *l.weights;
-  const auto track = [&](std::size_t at, const Arena& a) {
-    if (at + a.high_water() > *high_water) *high_water = at + a.high_water();
-  };
-  const std::size_t own = agent_plan::kLaneAt[lane];
+  const agent_plan::Use* use = concurrent::kUse;
   DetectorContext side;
-  if (l.phase == 1 && lane == 0) {
-    Arena arena = lane_arena(l, 0, own);
+  if (lane == 0) {
+    Arena arena = use_arena(l.scratch, use[concurrent::kLeftRight]);
     for (int k : {kLeft, kRight}) {
       LWIT_RETURN_IF_ERROR(detect(w, l.frames[k], arena, serial_executor(), &l.views[k], &side));
       arena.release(0);
     }
-    track(own, arena);
+    track(use[concurrent::kLeftRight], arena, high_water);
     return Status::Ok();
   }
-  if (l.phase == 1) {
-    Arena center = lane_arena(l, 1, agent_plan::kCenterAt);
-    LWIT_RETURN_IF_ERROR(detect_proposals(w, l.frames[kCenter], center, serial_executor(), &l.center_proposals));
-    track(agent_plan::kCenterAt, center);
-    // Lane 1's next views overwrite everything after C: the kept part must be inside it.
-    if (center.used() > agent_plan::kViewRegion) {
-      return Status::Error(StatusCode::kWorkspaceTooSmall, "agent: the center's proposals (%zu bytes) outgrew region C (%zu)",
-                           center.used(), agent_plan::kViewRegion);
-    }
-    Arena up = lane_arena(l, 1, own);
-    LWIT_RETURN_IF_ERROR(detect(w, l.frames[kUp], up, serial_executor(), &l.views[kUp], &side));
-    track(own, up);
-    l.down_arena = lane_arena(l, 1, own);
-    return detect_proposals(w, l.frames[kDown], l.down_arena, serial_executor(), &l.down_proposals);
-  }
-  // Phase 2: the box branches.
-  if (lane == 0) {
-    Arena arena = lane_arena(l, 0, own);
-    const Status s = detect_boxes(w, l.center_proposals, arena, serial_executor(), &l.views[kCenter], l.center);
-    track(own, arena);
-    return s;
-  }
-  const Status s = detect_boxes(w, l.down_proposals, l.down_arena, serial_executor(), &l.views[kDown], &side);
-  track(own, l.down_arena);
+  Arena center = use_arena(l.scratch, use[concurrent::kCenterProposals]);
+  LWIT_RETURN_IF_ERROR(detect_proposals(w, l.frames[kCenter], center, serial_executor(), &l.center_proposals));
+  track(use[concurrent::kCenterProposals], center, high_water);
+  LWIT_RETURN_IF_ERROR(check_kept(center, use[concurrent::kCenterKept], "center"));
+  Arena up = use_arena(l.scratch, use[concurrent::kUp]);
+  LWIT_RETURN_IF_ERROR(detect(w, l.frames[kUp], up, serial_executor(), &l.views[kUp], &side));
+  track(use[concurrent::kUp], up, high_water);
+  Arena down = use_arena(l.scratch, use[concurrent::kDownProposals]);
+  LWIT_RETURN_IF_ERROR(detect_proposals(w, l.frames[kDown], down, serial_executor(), &l.down_proposals));
+  track(use[concurrent::kDownProposals], down, high_water);
+  return check_kept(down, use[concurrent::kDownKept], "down");
+}
+
+Status lane_phase2(Lanes& l, int lane, std::size_t* high_water) {
+  const agent_plan::Use& use = concurrent::kUse[lane == 0 ? concurrent::kCenterBoxes : concurrent::kDownBoxes];
+  Arena arena = use_arena(l.scratch, use);
+  DetectorContext side;
+  const Status s = lane == 0
+                       ? detect_boxes(*l.weights, l.center_proposals, arena, serial_executor(), &l.views[kCenter], l.center)
+                       : detect_boxes(*l.weights, l.down_proposals, arena, serial_executor(), &l.views[kDown], &side);
+  track(use, arena, high_water);
   return s;
 }
 
@@ -108,7 +114,8 @@ void run_lanes(void* ctx, int64_t begin, int64_t end) {
   Lanes& l = *static_cast<Lanes*>(ctx);
   for (int64_t lane = begin; lane < end; ++lane) {
     // Each lane writes its own slots; the agent combines them after the phase.
-    l.status[lane] = lane_work(l, int(lane), &l.high_water[lane]);
+    l.status[lane] = l.phase == 1 ? lane_phase1(l, int(lane), &l.high_water[lane])
+                                  : lane_phase2(l, int(lane), &l.high_water[lane]);
   }
 }
 
@@ -134,8 +141,7 @@ Status Agent::init(const void* model, std::size_t model_bytes, void* workspace,
                          contents);
   }
   uint8_t* base = align_ptr(workspace);
-  // Construct in place (no heap): default member values must hold, as the RPN's min_size
-  // bug found when the state was only zero-filled.
+  // Construct in place (no heap), so that every member's default value holds.
   AgentState* state = ::new (static_cast<void*>(base)) AgentState();
   if (contents & kDetectorBit) {
     LWIT_RETURN_IF_ERROR(bind_detector(model_, &state->detector));
@@ -145,7 +151,6 @@ Status Agent::init(const void* model, std::size_t model_bytes, void* workspace,
   concurrent_views_ = workspace_bytes >= kAgentConcurrentWorkspaceBytes;
   state_ = state;
   scratch_ = base + agent_plan::kKept;
-  scratch_bytes_ = workspace_bytes - static_cast<std::size_t>(scratch_ - static_cast<uint8_t*>(workspace));
   high_water_ = static_cast<std::size_t>(scratch_ - static_cast<uint8_t*>(workspace));
   return Status::Ok();
 }
@@ -158,11 +163,10 @@ Status Agent::check_ready(const char* what) const {
 Status Agent::begin_episode(const char* goal, const char* const* instructions, int count,
                             Executor& executor, int* unknown_words) {
   LWIT_RETURN_IF_ERROR(check_ready("begin_episode"));
-  const Status s = policy_.begin_episode(goal, instructions, count, scratch_, scratch_bytes_,
-                                         executor, unknown_words);
-  const std::size_t used = static_cast<std::size_t>(scratch_ - reinterpret_cast<uint8_t*>(state_)) +
-                           kPolicyWorkspaceBytes + kAlignment;
-  if (used > high_water_) high_water_ = used;
+  const agent_plan::Use& use = agent_plan::kPolicyAlone;
+  const Status s = policy_.begin_episode(goal, instructions, count, scratch_ + use.at, use.bytes, executor,
+                                         unknown_words);
+  note_use(agent_plan::end(use));
   return s;
 }
 
@@ -203,58 +207,72 @@ Status Agent::step(const uint8_t* const* frames, Executor& executor, AgentStepRe
   if (!ps.active) return Status::Error(StatusCode::kInvalidArgument, "agent: step before begin_episode");
   if (ps.done) return Status::Error(StatusCode::kEpisodeDone, "agent: the episode is done");
 
-  // The scratch's first `kept` bytes hold the center's pyramid once the views are done.
-  std::size_t kept = 0;
-  std::size_t lanes_high_water = 0;
+  // The views, in the concurrent or the serial layout; then the policy and the mask at the
+  // layout's uses (agent_plan.h).
+  std::size_t used = 0;  // the furthest scratch byte touched
+  const agent_plan::Use* policy_use = &agent_plan::serial::kUse[agent_plan::serial::kPolicy];
+  const agent_plan::Use* mask_use = &agent_plan::serial::kUse[agent_plan::serial::kMask];
   if (concurrent_views_ && executor.threads() >= 2) {
-    // The two lanes' phases (agent_plan.h). A lane's detections are the same bits as on
-    // any executor (detect_proposals + detect_boxes is detect(), deterministic), so this is
-    // the serial result.
-    Lanes lanes{&state_->detector, frames, state_->views, &state_->center, scratch_, 1, {}, {}, {}, {}, {}};
-    for (int phase = 1; phase <= 2; ++phase) {
-      lanes.phase = phase;
-      executor.parallel_for(agent_plan::kLanes, 1, run_lanes, &lanes);
-      for (const Status& s : lanes.status) LWIT_RETURN_IF_ERROR(s);
-    }
-    for (std::size_t h : lanes.high_water) lanes_high_water = h > lanes_high_water ? h : lanes_high_water;
-    kept = agent_plan::kViewRegion;
+    LWIT_RETURN_IF_ERROR(detect_concurrent(frames, executor, &used));
+    policy_use = &concurrent::kUse[concurrent::kPolicy];
+    mask_use = &concurrent::kUse[concurrent::kMask];
+  } else {
+    LWIT_RETURN_IF_ERROR(detect_serial(frames, executor, &used));
   }
-  Arena arena(scratch_ + kept, scratch_bytes_ - kept);
-  if (kept == 0) {
-    // Side views first, each released after use; the center view last, its context kept.
-    for (int k : kSideViews) {
-      DetectorContext side;
-      const std::size_t mark = arena.mark();
-      LWIT_RETURN_IF_ERROR(detect(state_->detector, frames[k], arena, executor, &state_->views[k], &side));
-      arena.release(mark);
-    }
-    LWIT_RETURN_IF_ERROR(detect(state_->detector, frames[kCenter], arena, executor, &state_->views[kCenter],
-                                &state_->center));
-  }
-  // The policy's scratch after the kept center context.
-  const std::size_t policy_mark = arena.mark();
-  uint8_t* policy_ws = static_cast<uint8_t*>(arena.alloc_bytes(kPolicyWorkspaceBytes));
-  if (!policy_ws) {
-    return Status::Error(StatusCode::kWorkspaceTooSmall, "agent: no workspace left for the policy");
-  }
-  LWIT_RETURN_IF_ERROR(run_policy(policy_ws, kPolicyWorkspaceBytes, executor));
-  arena.release(policy_mark);
+  LWIT_RETURN_IF_ERROR(run_policy(scratch_ + policy_use->at, policy_use->bytes, executor));
+  used = agent_plan::max2(used, agent_plan::end(*policy_use));  // the policy reports no high water
   finish(out);
   if (out->has_object) {
+    Arena arena = use_arena(scratch_, *mask_use);
     LWIT_RETURN_IF_ERROR(mask_for(state_->detector, state_->center, out->object_det, arena, executor,
                                   nullptr, state_->mask));
+    track(*mask_use, arena, &used);
     out->has_mask = true;
     out->mask = state_->mask;
   }
-  if (arena.failed()) {
-    return Status::Error(StatusCode::kWorkspaceTooSmall, "agent: workspace exhausted");
+  note_use(used);
+  return Status::Ok();
+}
+
+Status Agent::detect_concurrent(const uint8_t* const* frames, Executor& executor, std::size_t* used) {
+  // The two lanes' phases (agent_plan.h). A lane's detections are the same bits as on any
+  // executor (detect_proposals + detect_boxes is detect(), deterministic), so this is the
+  // serial result.
+  Lanes lanes{&state_->detector, frames, state_->views, &state_->center, scratch_, 1, {}, {}, {}, {}};
+  for (int phase = 1; phase <= 2; ++phase) {
+    lanes.phase = phase;
+    executor.parallel_for(concurrent::kLanes, 1, run_lanes, &lanes);
+    for (const Status& s : lanes.status) LWIT_RETURN_IF_ERROR(s);
   }
-  const std::size_t scratch_used =
-      kept + arena.high_water() > lanes_high_water ? kept + arena.high_water() : lanes_high_water;
+  for (std::size_t h : lanes.high_water) *used = h > *used ? h : *used;
+  return Status::Ok();
+}
+
+Status Agent::detect_serial(const uint8_t* const* frames, Executor& executor, std::size_t* used) {
+  namespace serial = agent_plan::serial;
+  // Side views first, each released after use; the center view last, its context kept.
+  for (int k : kSideViews) {
+    Arena arena = use_arena(scratch_, serial::kUse[serial::kSideView]);
+    DetectorContext side;
+    LWIT_RETURN_IF_ERROR(detect(state_->detector, frames[k], arena, executor, &state_->views[k], &side));
+    track(serial::kUse[serial::kSideView], arena, used);
+  }
+  Arena center = use_arena(scratch_, serial::kUse[serial::kCenterDetect]);
+  LWIT_RETURN_IF_ERROR(detect(state_->detector, frames[kCenter], center, executor, &state_->views[kCenter],
+                              &state_->center));
+  track(serial::kUse[serial::kCenterDetect], center, used);
+  if (center.used() > serial::kUse[serial::kCenterContext].bytes) {
+    return Status::Error(StatusCode::kWorkspaceTooSmall,
+                         "agent: the center view's context (%zu bytes) outgrew its plan (%zu)", center.used(),
+                         serial::kUse[serial::kCenterContext].bytes);
+  }
+  return Status::Ok();
+}
+
+void Agent::note_use(std::size_t scratch_used) {
   const std::size_t used = static_cast<std::size_t>(scratch_ - reinterpret_cast<uint8_t*>(state_)) +
                            scratch_used + kAlignment;
   if (used > high_water_) high_water_ = used;
-  return Status::Ok();
 }
 
 Status Agent::step_detections(const ViewDetections* views, const float* center_masks,
@@ -271,10 +289,9 @@ Status Agent::step_detections(const ViewDetections* views, const float* center_m
   }
   // Run the policy on a copy in the kept state (the caller's views may be anywhere).
   if (views != state_->views) std::memcpy(state_->views, views, sizeof(state_->views));
-  const Status s = run_policy(scratch_, scratch_bytes_, executor);
-  const std::size_t used = static_cast<std::size_t>(scratch_ - reinterpret_cast<uint8_t*>(state_)) +
-                           kPolicyWorkspaceBytes + kAlignment;
-  if (used > high_water_) high_water_ = used;
+  const agent_plan::Use& use = agent_plan::kPolicyAlone;
+  const Status s = run_policy(scratch_ + use.at, use.bytes, executor);
+  note_use(agent_plan::end(use));
   if (!s.ok()) return s;
   finish(out);
   if (out->has_object && center_masks) {

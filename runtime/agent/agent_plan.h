@@ -1,5 +1,9 @@
-// How the agent lays out its one workspace, derived from the detector's and the policy's
-// constants. Checked against the public kAgentWorkspaceBytes (lwit/agent.h) in agent.cpp.
+// How the agent lays out its one workspace: a table of the uses of the step's scratch, each
+// a byte range live over a span of the step's ticks, derived from the detector's and the
+// policy's constants. The compiler checks that no two uses live at the same time share a
+// byte, and the workspace sizes come out of the tables; agent.cpp gives every call an arena
+// over exactly its use's range. Checked against the public kAgentWorkspaceBytes and
+// kAgentConcurrentWorkspaceBytes (lwit/agent.h) in agent.cpp.
 #pragma once
 
 #include <cstddef>
@@ -28,14 +32,52 @@ constexpr std::size_t kState = align_up(sizeof(AgentState));
 // The policy's bind-time tables, kept after the state (Policy::bind aligns them inside).
 constexpr std::size_t kTables = align_up(kPolicyTablesBytes);
 constexpr std::size_t kKept = kState + kTables;
-// One step with frames: the four side views are detected and released one at a time; the
-// center view is detected last and its context (image + pyramid) kept while the policy
-// runs and then while its selected detection's mask is made.
-constexpr std::size_t kStepScratch =
-    max2(kDetectorArenaBytes,
-         kDetectorContextBytes + kAlignment + max2(kPolicyWorkspaceBytes, kMaskForArenaBytes));
-// + kAlignment: the workspace may start anywhere.
-constexpr std::size_t kRequired = kAlignment + kKept + kStepScratch;
+
+// One use of the scratch (offsets from its start, which is kAlignment-aligned): bytes
+// [at, at + bytes) hold live data from tick `from` to tick `to`, inclusive. Within one
+// layout, ticks order the step; uses of concurrent lanes share ticks.
+struct Use {
+  std::size_t at, bytes;
+  int from, to;
+};
+constexpr std::size_t end(const Use& u) { return u.at + u.bytes; }
+constexpr bool collide(const Use& a, const Use& b) {
+  return a.from <= b.to && b.from <= a.to && a.at < end(b) && b.at < end(a);
+}
+template <std::size_t N>
+constexpr bool disjoint(const Use (&uses)[N]) {
+  for (std::size_t i = 0; i < N; ++i) {
+    for (std::size_t j = i + 1; j < N; ++j) {
+      if (collide(uses[i], uses[j])) return false;
+    }
+  }
+  return true;
+}
+template <std::size_t N>
+constexpr std::size_t extent(const Use (&uses)[N]) {
+  std::size_t e = 0;
+  for (const Use& u : uses) e = max2(e, end(u));
+  return e;
+}
+
+// The minimum layout: the views one after another, each detected with the whole executor.
+// The four side views are detected and released one at a time; the center view last, its
+// context (image + pyramid) kept while the policy runs and then while its selected
+// detection's mask is made.
+namespace serial {
+enum Tick { kViews, kCenterView, kPolicyTick, kMaskTick };
+enum : int { kSideView, kCenterDetect, kCenterContext, kPolicy, kMask, kUses };
+constexpr std::size_t kAfterContext = align_up(kDetectorContextBytes);
+constexpr Use kUse[kUses] = {
+    {0, kDetectorArenaBytes, kViews, kViews},                         // detect(), released
+    {0, kDetectorArenaBytes, kCenterView, kCenterView},               // detect() of the center
+    {0, kDetectorContextBytes, kPolicyTick, kMaskTick},               // what that call keeps
+    {kAfterContext, kPolicyWorkspaceBytes, kPolicyTick, kPolicyTick}, // Policy::step
+    {kAfterContext, kMaskForArenaBytes, kMaskTick, kMaskTick},        // mask_for()
+};
+static_assert(disjoint(kUse), "agent_plan::serial: two uses live at once share bytes");
+constexpr std::size_t kScratch = extent(kUse);
+}  // namespace serial
 
 // Concurrent views (an executor of >= 2 threads): kLanes = 2 lanes, each one thread with
 // the serial executor inside, in two phases with no waiting between the lanes, so that
@@ -46,19 +88,42 @@ constexpr std::size_t kRequired = kAlignment + kKept + kStepScratch;
 //   phase 2: lane 0 the center's box branch (detect_boxes), lane 1 down's, above its
 //            proposals;
 // then the policy and the center's mask on the whole executor, after C (which holds the
-// center's pyramid). Scratch: [C | lane 1 | lane 0]; the center's proposals run from C on
-// into lane 1 (its temporaries: lane 1 is free at that time).
+// center's pyramid). Scratch: [C | lane 1 | lane 0]; the center's proposals call runs from
+// C on into lane 1, which is free at that time. Ticks 0..2 are lane 1's steps of phase 1,
+// concurrent with all of lane 0's.
+namespace concurrent {
 constexpr int kLanes = 2;
-constexpr std::size_t kViewRegion = align_up(kViewProposalsBytes);
-constexpr std::size_t kLaneBytes =
-    align_up(max2(max2(kDetectorArenaBytes, kDetectorProposalsArenaBytes), kViewProposalsBytes + kDetectorBoxesArenaBytes));
-constexpr std::size_t kCenterAt = 0;
+enum Tick { kLane1Center, kLane1Up, kLane1Down, kBoxes, kPolicyTick, kMaskTick };
+constexpr std::size_t kViewRegion = align_up(kViewProposalsBytes);  // C
+constexpr std::size_t kLaneBytes = align_up(max2(max2(kDetectorArenaBytes, kDetectorProposalsArenaBytes),
+                                                 kViewRegion + kDetectorBoxesArenaBytes));
 constexpr std::size_t kLaneAt[kLanes] = {kViewRegion + kLaneBytes, kViewRegion};
-constexpr std::size_t kConcurrentScratch = kViewRegion + kLanes * kLaneBytes;
-static_assert(kConcurrentScratch - kViewRegion >= max2(kPolicyWorkspaceBytes, kMaskForArenaBytes) + kAlignment,
-              "the policy and the mask run after the center's region");
-constexpr std::size_t kConcurrentStepScratch = max2(kConcurrentScratch, kStepScratch);
-constexpr std::size_t kRequiredConcurrent = kAlignment + kKept + kConcurrentStepScratch;
+enum : int {
+  kCenterProposals, kCenterKept, kLeftRight, kUp, kDownProposals, kDownKept, kDownBoxes,
+  kCenterBoxes, kPolicy, kMask, kUses
+};
+constexpr Use kUse[kUses] = {
+    {0, kDetectorProposalsArenaBytes, kLane1Center, kLane1Center},      // lane 1: detect_proposals()
+    {0, kViewProposalsBytes, kLane1Up, kMaskTick},                       // what it keeps (C)
+    {kLaneAt[0], kDetectorArenaBytes, kLane1Center, kLane1Down},         // lane 0: detect() x2
+    {kLaneAt[1], kDetectorArenaBytes, kLane1Up, kLane1Up},               // lane 1: detect()
+    {kLaneAt[1], kDetectorProposalsArenaBytes, kLane1Down, kLane1Down},  // lane 1: detect_proposals()
+    {kLaneAt[1], kViewProposalsBytes, kBoxes, kBoxes},                   // what it keeps
+    {kLaneAt[1] + kViewRegion, kDetectorBoxesArenaBytes, kBoxes, kBoxes},  // lane 1: detect_boxes()
+    {kLaneAt[0], kDetectorBoxesArenaBytes, kBoxes, kBoxes},              // lane 0: detect_boxes()
+    {kViewRegion, kPolicyWorkspaceBytes, kPolicyTick, kPolicyTick},      // Policy::step
+    {kViewRegion, kMaskForArenaBytes, kMaskTick, kMaskTick},             // mask_for()
+};
+static_assert(disjoint(kUse), "agent_plan::concurrent: two uses live at once share bytes");
+constexpr std::size_t kScratch = extent(kUse);
+}  // namespace concurrent
+
+// Begin_episode and step_detections run the policy alone, at the scratch's start.
+constexpr Use kPolicyAlone = {0, kPolicyWorkspaceBytes, 0, 0};
+
+// + kAlignment: the workspace may start anywhere.
+constexpr std::size_t kRequired = kAlignment + kKept + serial::kScratch;
+constexpr std::size_t kRequiredConcurrent = kAlignment + kKept + max2(concurrent::kScratch, serial::kScratch);
 }  // namespace agent_plan
 
 }  // namespace lwit

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "agent/agent_plan.h"
 #include "alloc_counter.h"
 #include "episode.h"
 #include "lwit/agent.h"
@@ -169,4 +170,8 @@ TEST_CASE("whole episodes from frames: no heap allocation, identical across layo
   CHECK(concurrent_views->workspace_high_water() <= lwit::kAgentConcurrentWorkspaceBytes);
   // The second detector arena was used: the concurrent layout is needed, not just allowed.
   CHECK(concurrent_views->workspace_high_water() > lwit::kAgentWorkspaceBytes);
+  // The plan (agent_plan.h) is the memory the step really uses: its high-water mark is the
+  // measured one, in both layouts.
+  CHECK(serial_views->workspace_high_water() == lwit::agent_plan::kRequired);
+  CHECK(concurrent_views->workspace_high_water() == lwit::agent_plan::kRequiredConcurrent);
 }

@@ -116,6 +116,11 @@ class Agent {
   Status check_ready(const char* what) const;
   Status run_policy(uint8_t* scratch, std::size_t scratch_bytes, Executor& executor);
   void finish(AgentStepResult* out) const;
+  // The views' detections in the concurrent or the serial layout (agent_plan.h); *used
+  // grows to the furthest scratch byte touched.
+  Status detect_concurrent(const uint8_t* const* frames, Executor& executor, std::size_t* used);
+  Status detect_serial(const uint8_t* const* frames, Executor& executor, std::size_t* used);
+  void note_use(std::size_t scratch_used);
 
   ModelFile model_;
   Policy policy_;
@@ -123,7 +128,6 @@ class Agent {
   bool concurrent_views_ = false;
   AgentState* state_ = nullptr;   // in the workspace
   uint8_t* scratch_ = nullptr;    // the rest of the workspace
-  std::size_t scratch_bytes_ = 0;
   std::size_t high_water_ = 0;
 };
 
