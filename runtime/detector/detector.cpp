@@ -166,7 +166,7 @@ Status mask_for(const DetectorWeights& weights, const DetectorContext& context, 
 
 Status all_masks(const DetectorWeights& weights, const DetectorContext& context, Arena& arena,
                  Executor& executor, float* probabilities, uint8_t* binary) {
-  const std::size_t mark = arena.mark();
+  const ArenaScope scope(arena);
   const std::size_t pixels = std::size_t(kH) * kW;
   float* small = arena.alloc<float>(std::size_t(context.count > 0 ? context.count : 1) * kMaskSide * kMaskSide);
   if (small == nullptr) {
@@ -200,7 +200,6 @@ Status all_masks(const DetectorWeights& weights, const DetectorContext& context,
   } else if (status.ok() && binary != nullptr) {
     paste(0, context.count);
   }
-  arena.release(mark);
   return status;
 }
 

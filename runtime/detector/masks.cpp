@@ -33,7 +33,7 @@ Status mask_probabilities(const MaskHeadWeights& w, const FpnFeatures& features,
   if (label < 0 || label >= kC) {
     return Status::Error(StatusCode::kInvalidArgument, "mask: label %d outside 0..%d", label, kC - 1);
   }
-  const std::size_t mark = arena.mark();
+  const ArenaScope scope(arena);
   float* a = arena.alloc<float>(mask_plan::kPooled);
   float* b = arena.alloc<float>(mask_plan::kPooled);
   float* up = arena.alloc<float>(4 * mask_plan::kPooled);
@@ -71,7 +71,6 @@ Status mask_probabilities(const MaskHeadWeights& w, const FpnFeatures& features,
       probabilities[i] = 1.0f / (1.0f + std::exp(-logits[i]));  // torch.sigmoid's formula
     }
   }
-  arena.release(mark);
   return status;
 }
 

@@ -10,7 +10,7 @@ namespace lwit {
 Status postprocess_detections(const BoxHeadOutputs& head, const Proposals& proposals,
                               const BoxConfig& config, Arena& arena, ViewDetections* out) {
   out->count = 0;
-  const std::size_t mark = arena.mark();
+  const ArenaScope scope(arena);
   const std::size_t most = postprocess_plan::kCandidates;
   float* probabilities = arena.alloc<float>(kC);
   float(*boxes)[4] = reinterpret_cast<float(*)[4]>(arena.alloc<float>(4 * most));
@@ -35,7 +35,6 @@ Status postprocess_detections(const BoxHeadOutputs& head, const Proposals& propo
       clip_box(box, config.image_h, config.image_w);
       if (!box_has_min_size(box, config.min_size)) continue;
       if (++taken > kMaxCandidatesPerProposal) {
-        arena.release(mark);
         return Status::Error(StatusCode::kInternal,
                              "postprocess: proposal %d has more than %d classes above %g", p,
                              kMaxCandidatesPerProposal, double(config.score_thresh));
@@ -49,7 +48,6 @@ Status postprocess_detections(const BoxHeadOutputs& head, const Proposals& propo
   }
   const int64_t kept = batched_nms(boxes, scores, labels, count, config.nms_thresh, arena, keep);
   if (kept < 0) {
-    arena.release(mark);
     return Status::Error(StatusCode::kWorkspaceTooSmall, "postprocess: workspace too small for NMS");
   }
   out->count = int(kept < kN ? kept : kN);
@@ -68,7 +66,6 @@ Status postprocess_detections(const BoxHeadOutputs& head, const Proposals& propo
     out->proposal[i] = -1;
     std::memset(out->features[i], 0, sizeof(out->features[i]));
   }
-  arena.release(mark);
   return Status::Ok();
 }
 

@@ -99,7 +99,7 @@ Status roi_align_boxes(const FpnFeatures& features, const ChannelsLastPyramid* h
   if (tables > int(roi_heads_plan::kSampleTables)) tables = int(roi_heads_plan::kSampleTables);
   if (tables > n) tables = n;
   if (tables < 1) tables = 1;
-  const std::size_t mark = arena.mark();
+  const ArenaScope scope(arena);
   const int samples = pooled * pooled * kRoiSamplingRatio * kRoiSamplingRatio;
   RoiAlignSample* table[roi_heads_plan::kSampleTables];
   for (int t = 0; t < tables; ++t) table[t] = arena.alloc<RoiAlignSample>(samples);
@@ -135,7 +135,6 @@ Status roi_align_boxes(const FpnFeatures& features, const ChannelsLastPyramid* h
       }
     });
   }
-  arena.release(mark);
   return Status::Ok();
 }
 
@@ -213,7 +212,7 @@ Status run_box_head(const BoxHeadWeights& w, const FpnFeatures& features, const 
   out->features = arena.alloc<float>(std::size_t(kMaxProposals) * kF);
   out->class_logits = arena.alloc<float>(std::size_t(kMaxProposals) * kC);
   out->box_regression = arena.alloc<float>(std::size_t(kMaxProposals) * kC * 4);
-  const std::size_t mark = arena.mark();
+  const ArenaScope temporaries(arena);  // the outputs above stay allocated
   ChannelsLastPyramid hwc;
   LWIT_RETURN_IF_ERROR(make_channels_last_pyramid(features, arena, executor, &hwc));
   float* pooled = arena.alloc<float>(std::size_t(kRoiChunk) * kBoxHeadInputs);
@@ -233,7 +232,6 @@ Status run_box_head(const BoxHeadWeights& w, const FpnFeatures& features, const 
     LWIT_RETURN_IF_ERROR(linear(w.bbox_pred, rows, f, false,
                                 out->box_regression + std::size_t(first) * kC * 4, executor));
   }
-  arena.release(mark);
   return Status::Ok();
 }
 

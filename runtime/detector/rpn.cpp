@@ -86,7 +86,7 @@ Status rpn_head(const RpnWeights& w, const FpnFeatures& features, Arena& arena, 
   // The 3x3 conv of the rpn_plan::kWinogradLevels finest levels runs Winograd
   // (rpn_plan::kWinogradTile) on weights transformed once for all of them; the coarser
   // levels stay on conv2d.
-  const std::size_t head_mark = arena.mark();
+  const ArenaScope scope(arena);
   float* transformed = arena.alloc<float>(rpn_plan::kWinogradWeightFloats);
   if (!transformed) {
     return Status::Error(StatusCode::kWorkspaceTooSmall, "rpn: workspace too small for the conv weights");
@@ -96,7 +96,6 @@ Status rpn_head(const RpnWeights& w, const FpnFeatures& features, Arena& arena, 
   for (int level = 0; level < kFpnLevels && st.ok(); ++level) {
     st = rpn_head_level(w, features, level, transformed, arena, executor, objectness, deltas);
   }
-  arena.release(head_mark);
   return st;
 }
 
@@ -108,7 +107,7 @@ Status rpn_filter_proposals(const float* objectness, const float (*deltas)[4],
                          "rpn: pre/post NMS top-n %d/%d outside 1..%d/1..%d", config.pre_nms_top_n,
                          config.post_nms_top_n, kMaxPreNmsTopN, kMaxProposals);
   }
-  const std::size_t mark = arena.mark();
+  const ArenaScope scope(arena);
   const int most = int(rpn_plan::kCandidates);
   ScoredIndex* items = arena.alloc<ScoredIndex>(anchors_in_level(0));
   float(*boxes)[4] = reinterpret_cast<float(*)[4]>(arena.alloc<float>(4 * std::size_t(most)));
@@ -146,7 +145,6 @@ Status rpn_filter_proposals(const float* objectness, const float (*deltas)[4],
   }
   const int64_t kept = batched_nms(boxes, scores, levels, count, config.nms_thresh, arena, keep);
   if (kept < 0) {
-    arena.release(mark);
     return Status::Error(StatusCode::kWorkspaceTooSmall, "rpn: workspace too small for NMS");
   }
   out->count = int(kept < config.post_nms_top_n ? kept : config.post_nms_top_n);
@@ -154,13 +152,12 @@ Status rpn_filter_proposals(const float* objectness, const float (*deltas)[4],
     for (int c = 0; c < 4; ++c) out->boxes[i][c] = boxes[keep[i]][c];
     out->scores[i] = scores[keep[i]];
   }
-  arena.release(mark);
   return Status::Ok();
 }
 
 Status run_rpn(const RpnWeights& weights, const RpnConfig& config, const FpnFeatures& features,
                Arena& arena, Executor& executor, Proposals* out) {
-  const std::size_t mark = arena.mark();
+  const ArenaScope scope(arena);
   float* objectness = arena.alloc<float>(kTotalAnchors);
   float(*deltas)[4] = reinterpret_cast<float(*)[4]>(arena.alloc<float>(4 * std::size_t(kTotalAnchors)));
   if (arena.failed()) {
@@ -168,7 +165,6 @@ Status run_rpn(const RpnWeights& weights, const RpnConfig& config, const FpnFeat
   }
   Status status = rpn_head(weights, features, arena, executor, objectness, deltas);
   if (status.ok()) status = rpn_filter_proposals(objectness, deltas, config, arena, out);
-  arena.release(mark);
   return status;
 }
 
