@@ -1,9 +1,9 @@
-// Which compiled body of the dense kernels (gemm, conv2d, conv_transpose2d and what is
-// built on them) runs. Every build has the plain C++ body; x86-64 builds add AVX2+FMA and
-// AVX-512 bodies, chosen at run time from the CPU's features (so one binary built without
-// -march=native runs the best body the CPU has); AArch64 builds add the NEON body.
-// All bodies give bit-identical results (gemm.h's numerics), so the choice changes only
-// speed.
+// Which family of compiled kernel bodies runs (kernels/kernel_table.h holds the bodies
+// themselves). Every build has the plain C++ bodies; x86-64 builds add AVX2+FMA and
+// AVX-512 ones, chosen at run time from the CPU's features (so one binary built without
+// -march=native runs the best bodies the CPU has); AArch64 builds add the NEON ones.
+// All bodies of an op give bit-identical results (each op's header says why), so the
+// choice changes only speed.
 //
 // The choice is made once, on the first kernel call, and costs one atomic load per call
 // after that. set_isa() is for tests and benchmarks (which may read it from an
@@ -14,6 +14,8 @@
 namespace lwit {
 namespace kernels {
 
+// The fp32 families (the vector width the bodies are built for). Variants within a family
+// (int8 dot-product instructions) are chosen from CPU features: kernel_table.h.
 enum class Isa { kPlain, kAvx2, kAvx512, kNeon };
 
 // "plain", "avx2", "avx512", "neon".
@@ -23,13 +25,14 @@ bool isa_from_name(const char* name, Isa* isa);
 
 // Compiled into this build and supported by this CPU (and its OS).
 bool isa_available(Isa isa);
-// The body used unless set_isa() chose another: the widest available one.
+// The family used unless set_isa() chose another: the widest available one.
 Isa best_isa();
-// The body the next kernel call uses.
+// The family of the table the next kernel call uses.
 Isa active_isa();
 
-// Makes `isa` the body of every later kernel call. Returns false, changing nothing, when
-// it is not available. Not to be called while kernels run on other threads.
+// Makes family `isa`'s table (kernel_table.h) the one of every later kernel call. Returns
+// false, changing nothing, when it is not available. Not to be called while kernels run on
+// other threads.
 bool set_isa(Isa isa);
 
 }  // namespace kernels

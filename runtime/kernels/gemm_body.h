@@ -1,8 +1,7 @@
 // What the blocked GEMM driver (gemm_packed.cpp) hands to a compiled body of the
-// micro-kernel, and what a body tells the driver. One body per instruction set
-// (gemm_body_plain.cpp, x86/gemm_body_avx2.cpp, x86/gemm_body_avx512.cpp,
-// arm/gemm_body_neon.cpp), each its own translation unit built with its own flags;
-// kernels/dispatch.h picks one at run time.
+// micro-kernel, and what a body tells the driver. One body per instruction set, all from
+// gemm_microkernel.h: gemm_body_plain.cpp, and kernels/simd/gemm_body.cpp compiled once
+// per vector ISA with its own flags; kernel_table() (kernels/kernel_table.h) says which runs.
 //
 // Plain data only (no constructors, no inline functions shared with the bodies): a body
 // compiled with -mavx512f must not emit a weak copy of a function that generic code
@@ -40,14 +39,8 @@ struct GemmBody {
   void (*run)(const GemmBlock& block, int i0, int first_panel, int end_panel);
 };
 
-// The bodies compiled into this build (their translation units exist per target).
+// The plain body (the vector ones: kernels/isa_bodies.h).
 extern const GemmBody kGemmBodyPlain;
-extern const GemmBody kGemmBodyAvx2;
-extern const GemmBody kGemmBodyAvx512;
-extern const GemmBody kGemmBodyNeon;
-
-// The body gemm_packed() runs (kernels/dispatch.h chooses it).
-const GemmBody& active_gemm_body();
 
 }  // namespace gemm_detail
 }  // namespace lwit

@@ -3,6 +3,7 @@
 #include <cstdint>
 
 #include "kernels/gemm_body.h"
+#include "kernels/kernel_table.h"
 
 namespace lwit {
 namespace gemm_detail {
@@ -38,7 +39,7 @@ Status check_operands(int M, int N, int K, const float* A, int lda, float* C, in
 template <typename Pack, typename Locate>
 void run_blocks(GemmBlock& p, Executor& executor, int block_n, int block_k, bool panel_major,
                 const Pack& pack, const Locate& locate) {
-  const GemmBody& body = active_gemm_body();
+  const GemmBody& body = *kernels::kernel_table().gemm;
   const int row_blocks = (p.M + body.mr - 1) / body.mr;
   for (p.n0 = 0; p.n0 < p.N; p.n0 += block_n) {
     p.nc = p.N - p.n0 < block_n ? p.N - p.n0 : block_n;

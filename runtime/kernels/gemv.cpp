@@ -2,8 +2,8 @@
 
 #include <cstdint>
 
-#include "kernels/dispatch.h"
 #include "kernels/gemv_body.h"
+#include "kernels/kernel_table.h"
 
 namespace lwit {
 namespace {
@@ -82,22 +82,7 @@ void plain_columns(const float* W, int64_t ldw, const float* x, int rows, float*
   }
 }
 
-// The body of the ISA kernels/dispatch.h made active (the plain one where this build has
-// no gemv body for it: runtime/CMakeLists.txt defines LWIT_HAVE_GEMV_<ISA>).
-const GemvBody& active_body() {
-  switch (kernels::active_isa()) {
-#if defined(LWIT_HAVE_GEMV_AVX512)
-    case kernels::Isa::kAvx512:
-      return kGemvBodyAvx512;
-#endif
-#if defined(LWIT_HAVE_GEMV_AVX2)
-    case kernels::Isa::kAvx2:
-      return kGemvBodyAvx2;
-#endif
-    default:
-      return kGemvBodyPlain;
-  }
-}
+const GemvBody& active_body() { return *kernels::kernel_table().gemv; }
 
 }  // namespace
 

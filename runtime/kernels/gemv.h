@@ -4,8 +4,8 @@
 // Numerics: every output element is one dot product computed by dot() below (16 partial
 // sums over the columns, reduced in a fixed order), whatever the executor: work is split
 // over output rows only, so results are bit-identical for any thread count. gemv() runs
-// the AVX-512 / AVX2 body when kernels/dispatch.h made that ISA active (kernels/
-// gemv_body.h): the same numbers, bit for bit (no FMA contraction in these files).
+// the body of kernels/kernel_table.h (plain, AVX2, AVX-512, NEON: kernels/gemv_body.h):
+// the same numbers, bit for bit (no FMA contraction in these files).
 // Never allocates, never throws.
 #pragma once
 
@@ -16,7 +16,7 @@ namespace lwit {
 // sum_i a[i] * b[i] in the fixed order described above.
 float dot(const float* a, const float* b, int n);
 
-// Name of the body gemv() runs now ("plain", "avx2", "avx512").
+// Name of the body gemv() runs now ("plain", "avx2", "avx512", "neon").
 const char* gemv_body_name();
 
 // y[r] = (accumulate ? y[r] : 0) + dot(W[r], x) + (bias ? bias[r] : 0), r < rows.

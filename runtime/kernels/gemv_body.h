@@ -1,7 +1,7 @@
 // What gemv() (kernels/gemv.h) hands to a compiled body, one per instruction set
-// (gemv.cpp holds the plain one; x86/gemv_body_avx2.cpp, x86/gemv_body_avx512.cpp), each
-// its own translation unit with its own flags; gemv() runs the body of the ISA that
-// kernels/dispatch.h made active.
+// (gemv.cpp holds the plain one; kernels/simd/gemv_body.cpp, over the vector layer
+// kernels/simd/vec.h, is compiled once per vector ISA with its own flags); gemv() runs
+// the body of kernel_table() (kernels/kernel_table.h).
 //
 // Every body computes the same numbers as the plain one, bit for bit: each output is
 // gemv.h's dot product (16 lanes over the 16-aligned part of the columns, each lane a
@@ -26,9 +26,7 @@ struct GemvBody {
   void (*columns)(const float* W, int64_t ldw, const float* x, int rows, float* y, int c0, int c1);
 };
 
-extern const GemvBody kGemvBodyPlain;
-extern const GemvBody kGemvBodyAvx2;
-extern const GemvBody kGemvBodyAvx512;
+extern const GemvBody kGemvBodyPlain;  // the vector ones: kernels/isa_bodies.h
 
 }  // namespace gemv_detail
 }  // namespace lwit

@@ -4,7 +4,8 @@
 #include <cmath>
 #include <limits>
 
-#include "kernels/dispatch.h"
+#include "kernels/kernel_table.h"
+#include "kernels/nms_body.h"
 
 // torchvision's kernels are built without FMA contraction; so is this, to round alike.
 // (Built with -ffp-contract=off: runtime/CMakeLists.txt.)
@@ -51,64 +52,7 @@ void top_k_by_score(ScoredIndex* items, int64_t n, int64_t k) {
 
 namespace {
 
-// The boxes in visiting order, one array per coordinate, and their suppressed flags.
-struct SortedBoxes {
-  float *x1, *y1, *x2, *y2, *area;
-  uint8_t* suppressed;
-};
-
-// Suppresses every box after `i` (in visiting order) whose IoU with box i is > threshold:
-// torchvision's inner loop, branch-free so it vectorises. An already suppressed box may be
-// tested again; that only sets its flag again. The IoU is computed as torchvision does
-// (same float operations, same order, no contraction: -ffp-contract=off); `threshold` is
-// the float equivalent of its double comparison (see float_threshold).
-inline void suppress_after(const SortedBoxes& b, int64_t i, int64_t n, float threshold) {
-  const float ix1 = b.x1[i], iy1 = b.y1[i], ix2 = b.x2[i], iy2 = b.y2[i], iarea = b.area[i];
-  const float* __restrict x1 = b.x1;
-  const float* __restrict y1 = b.y1;
-  const float* __restrict x2 = b.x2;
-  const float* __restrict y2 = b.y2;
-  const float* __restrict area = b.area;
-  uint8_t* __restrict suppressed = b.suppressed;
-  for (int64_t j = i + 1; j < n; ++j) {
-    const float w = std::max(0.0f, std::min(ix2, x2[j]) - std::max(ix1, x1[j]));
-    const float h = std::max(0.0f, std::min(iy2, y2[j]) - std::max(iy1, y1[j]));
-    const float inter = w * h;
-    const float iou = inter / (iarea + area[j] - inter);
-    suppressed[j] |= uint8_t(iou > threshold);
-  }
-}
-
-using SuppressFn = void (*)(const SortedBoxes&, int64_t, int64_t, float);
-
-void suppress_after_plain(const SortedBoxes& b, int64_t i, int64_t n, float threshold) {
-  suppress_after(b, i, n, threshold);
-}
-
-// Copies for the AVX2 and AVX-512 vector widths, chosen with the dense kernels' body.
-#if defined(__x86_64__) && defined(__GNUC__)
-__attribute__((target("avx2"), flatten)) void suppress_after_avx2(const SortedBoxes& b, int64_t i,
-                                                                  int64_t n, float threshold) {
-  suppress_after(b, i, n, threshold);
-}
-__attribute__((target("avx512f,avx512bw"), flatten)) void suppress_after_avx512(
-    const SortedBoxes& b, int64_t i, int64_t n, float threshold) {
-  suppress_after(b, i, n, threshold);
-}
-#endif
-
-SuppressFn suppress_body() {
-  switch (kernels::active_isa()) {
-#if defined(__x86_64__) && defined(__GNUC__)
-    case kernels::Isa::kAvx512:
-      return &suppress_after_avx512;
-    case kernels::Isa::kAvx2:
-      return &suppress_after_avx2;
-#endif
-    default:
-      return &suppress_after_plain;
-  }
-}
+#include "kernels/nms_suppress.h"
 
 // The largest float t with double(t) <= threshold: for every float x, x > t exactly when
 // double(x) > threshold (torchvision's comparison), NaN threshold included (both false).
@@ -120,12 +64,16 @@ float float_threshold(double threshold) {
 
 }  // namespace
 
+namespace kernels {
+const NmsBody kNmsBodyPlain = {"plain", &suppress_after};
+}  // namespace kernels
+
 int64_t nms(const float (*boxes)[4], const float* scores, int64_t n, double iou_threshold,
             Arena& scratch, int64_t* keep) {
   if (n <= 0) return 0;
   const std::size_t mark = scratch.mark();
   ScoredIndex* order = scratch.alloc<ScoredIndex>(n);
-  SortedBoxes sorted;
+  kernels::NmsBoxes sorted;
   sorted.x1 = scratch.alloc<float>(n);
   sorted.y1 = scratch.alloc<float>(n);
   sorted.x2 = scratch.alloc<float>(n);
@@ -147,7 +95,7 @@ int64_t nms(const float (*boxes)[4], const float* scores, int64_t n, double iou_
     sorted.area[o] = (box[2] - box[0]) * (box[3] - box[1]);
     sorted.suppressed[o] = 0;
   }
-  const SuppressFn suppress = suppress_body();
+  const auto suppress = kernels::kernel_table().nms->suppress_after;
   const float threshold = float_threshold(iou_threshold);
   int64_t kept = 0;
   for (int64_t o = 0; o < n; ++o) {

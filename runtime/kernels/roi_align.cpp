@@ -2,13 +2,8 @@
 
 #include <algorithm>
 
-#include "kernels/dispatch.h"
-// The AVX2 / AVX-512 bodies need GCC's target pragmas; elsewhere (Clang, AArch64) the plain
-// body runs.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define LWIT_ROI_ALIGN_X86 1
-#include "kernels/x86/roi_align_hwc_x86.h"
-#endif
+#include "kernels/kernel_table.h"
+#include "kernels/roi_align_body.h"
 
 // GCC's -O3 unroll-and-jam fuses two samples of the channels-last body's sample loop and
 // leaves the channel loop scalar; without it the channel loop vectorises (4-8x faster).
@@ -140,11 +135,8 @@ void roi_align(const RoiAlignShape& s, const float* feature, const float box[4],
   const float count = float(std::max(per_bin, 1));
   const long plane = long(s.height) * s.width;
   const int bins = s.pooled_h * s.pooled_w;
-#if LWIT_ROI_ALIGN_X86
-  if (kernels::active_isa() == kernels::Isa::kAvx512 && roi_align_x86::avx512::chw_rows(s, samples, feature, out)) {
-    return;
-  }
-#endif
+  const auto chw_rows = kernels::kernel_table().roi_align->chw_rows;
+  if (chw_rows && chw_rows(s, samples, feature, out)) return;
   chw_channels(samples, per_bin, bins, count, feature, s.channels, plane, 0, out);
 }
 
@@ -205,46 +197,16 @@ inline void hwc_region(const RoiAlignSample* samples, int per_bin, int bins, flo
   for (; c0 < channels; ++c0) hwc_block<1>(samples, per_bin, bins, count, feature, channels, c0, out);
 }
 
-using HwcRegionFn = void (*)(const RoiAlignSample*, int, int, float, const float*, int, float*);
-
-void hwc_region_plain(const RoiAlignSample* samples, int per_bin, int bins, float count,
-                      const float* feature, int channels, float* out) {
-  hwc_region(samples, per_bin, bins, count, feature, channels, out);
-}
-
-// The AVX2 and AVX-512 bodies (intrinsics: kernels/x86/roi_align_hwc_x86.h) take whole
-// vectors of channels, the plain code the rest; chosen with the dense kernels' body
-// (kernels::active_isa()).
-#if LWIT_ROI_ALIGN_X86
-// Plain channels c0.. of a region (the x86 bodies' remainder), one at a time.
+// Plain channels c0.. of a region (a vector body's remainder), one at a time.
 void hwc_region_tail(const RoiAlignSample* samples, int per_bin, int bins, float count,
                      const float* feature, int channels, int c0, float* out) {
   for (; c0 < channels; ++c0) hwc_block<1>(samples, per_bin, bins, count, feature, channels, c0, out);
 }
 
-void hwc_region_avx2(const RoiAlignSample* samples, int per_bin, int bins, float count,
+int hwc_region_plain(const RoiAlignSample* samples, int per_bin, int bins, float count,
                      const float* feature, int channels, float* out) {
-  const int done = roi_align_x86::avx2::region(samples, per_bin, bins, count, feature, channels, out);
-  hwc_region_tail(samples, per_bin, bins, count, feature, channels, done, out);
-}
-void hwc_region_avx512(const RoiAlignSample* samples, int per_bin, int bins, float count,
-                       const float* feature, int channels, float* out) {
-  const int done = roi_align_x86::avx512::region(samples, per_bin, bins, count, feature, channels, out);
-  hwc_region_tail(samples, per_bin, bins, count, feature, channels, done, out);
-}
-#endif
-
-HwcRegionFn hwc_region_body() {
-  switch (kernels::active_isa()) {
-#if LWIT_ROI_ALIGN_X86
-    case kernels::Isa::kAvx512:
-      return &hwc_region_avx512;
-    case kernels::Isa::kAvx2:
-      return &hwc_region_avx2;
-#endif
-    default:
-      return &hwc_region_plain;
-  }
+  hwc_region(samples, per_bin, bins, count, feature, channels, out);
+  return channels;
 }
 
 }  // namespace
@@ -266,27 +228,21 @@ void channels_last_plain(const float* chw, int channels, long plane, long p0, lo
   }
 }
 
+int channels_last_all(const float* chw, int channels, long plane, long p0, long p1, float* hwc) {
+  channels_last_plain(chw, channels, plane, p0, p1, 0, hwc);
+  return channels;
+}
+
 }  // namespace
+
+namespace kernels {
+const RoiAlignBody kRoiAlignBodyPlain = {"plain", &hwc_region_plain, nullptr, &channels_last_all};
+}  // namespace kernels
 
 void roi_align_channels_last(const float* chw, int channels, long plane, long p0, long p1,
                              float* hwc) {
-#if LWIT_ROI_ALIGN_X86
-  if (kernels::active_isa() == kernels::Isa::kAvx512) {
-    const int done = roi_align_x86::avx512::channels_last(chw, channels, plane, p0, p1, hwc);
-    if (done < channels) channels_last_plain(chw, channels, plane, p0, p1, done, hwc);
-    return;
-  }
-  if (kernels::active_isa() == kernels::Isa::kAvx2) {
-    // Whole 8 x 8 blocks; the pixels after them and the channels after the last 8-block
-    // plainly.
-    const long whole = roi_align_x86::avx2::channels_last(chw, channels, plane, p0, p1, hwc);
-    const int blocks = channels / 8 * 8;
-    if (blocks < channels) channels_last_plain(chw, channels, plane, p0, whole, blocks, hwc);
-    if (whole < p1) channels_last_plain(chw, channels, plane, whole, p1, 0, hwc);
-    return;
-  }
-#endif
-  channels_last_plain(chw, channels, plane, p0, p1, 0, hwc);
+  const int done = kernels::kernel_table().roi_align->channels_last(chw, channels, plane, p0, p1, hwc);
+  if (done < channels) channels_last_plain(chw, channels, plane, p0, p1, done, hwc);
 }
 
 void roi_align_hwc(const RoiAlignShape& s, const float* feature_hwc, const float box[4],
@@ -294,7 +250,10 @@ void roi_align_hwc(const RoiAlignShape& s, const float* feature_hwc, const float
   region_samples(s, box, samples);
   const int per_bin = s.sampling_ratio * s.sampling_ratio;
   const float count = float(std::max(per_bin, 1));
-  hwc_region_body()(samples, per_bin, s.pooled_h * s.pooled_w, count, feature_hwc, s.channels, out);
+  const int bins = s.pooled_h * s.pooled_w;
+  const int done = kernels::kernel_table().roi_align->hwc_region(samples, per_bin, bins, count,
+                                                                 feature_hwc, s.channels, out);
+  if (done < s.channels) hwc_region_tail(samples, per_bin, bins, count, feature_hwc, s.channels, done, out);
 }
 
 }  // namespace lwit

@@ -13,9 +13,9 @@ foreach(isa ${LWIT_KERNEL_ISAS})
   set_tests_properties(test_kernels_${isa} PROPERTIES ENVIRONMENT LWIT_ISA=${isa}
     SKIP_RETURN_CODE 77 LABELS "kernels;unit")
 endforeach()
-if("avx512" IN_LIST LWIT_KERNEL_ISAS AND CMAKE_NM)
+if(LWIT_ISA_OBJECTS AND CMAKE_NM)
   add_test(NAME test_kernels_body_symbols COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
-    "-DOBJECTS=$<TARGET_OBJECTS:lwit>" -P ${CMAKE_CURRENT_SOURCE_DIR}/test_kernels_body_symbols.cmake)
+    "-DOBJECTS=${LWIT_ISA_OBJECTS}" -P ${CMAKE_CURRENT_SOURCE_DIR}/test_kernels_body_symbols.cmake)
   set_tests_properties(test_kernels_body_symbols PROPERTIES LABELS "kernels;unit")
 endif()
 

@@ -1,10 +1,11 @@
-# Checks that a GEMM body compiled with its own ISA flags (kernels/x86/gemm_body_*.cpp)
-# exports nothing but its GemmBody: a weak (inline / template) symbol defined there could
-# be the copy the linker keeps for generic code, which would then run AVX-512 instructions
-# on a CPU without them. Run by ctest: cmake -DNM=... -DOBJECTS=a.o;b.o;... -P this file.
+# Checks that every kernel body unit compiled with its own ISA flags (kernels/simd/*_body.cpp,
+# once per vector ISA) exports nothing but its body struct: a weak (inline / template) symbol
+# defined there could be the copy the linker keeps for generic code, which would then run
+# AVX-512 instructions on a CPU without them. Run by ctest:
+#   cmake -DNM=... -DOBJECTS=a.o;b.o;... -P this file.
 set(checked 0)
 foreach(object ${OBJECTS})
-  if(NOT object MATCHES "gemm_body_(avx2|avx512)\\.cpp\\.o$")
+  if(NOT object MATCHES "/kernels/simd/[a-z0-9_]+_body\\.cpp\\.o$")
     continue()
   endif()
   execute_process(COMMAND ${NM} --defined-only --extern-only ${object}
@@ -14,16 +15,22 @@ foreach(object ${OBJECTS})
   endif()
   string(REGEX REPLACE "\n$" "" symbols "${symbols}")
   string(REPLACE "\n" ";" symbols "${symbols}")
+  set(bodies 0)
   foreach(line ${symbols})
-    # AddressSanitizer adds an ODR indicator (data) per global: allowed.
-    if(NOT line MATCHES " D _ZN4lwit11gemm_detail1[35]kGemmBody(Avx2|Avx512)E$" AND
-       NOT line MATCHES " B __odr_asan\\._ZN4lwit11gemm_detail1[35]kGemmBody(Avx2|Avx512)E$")
-      message(FATAL_ERROR "${object} exports more than its GemmBody: ${line}")
+    # lwit::kernels::<isa>::k<Op>Body; AddressSanitizer adds an ODR indicator per global.
+    set(body "_ZN4lwit7kernels[0-9]+(avx2|avx512|neon)[0-9]+k[A-Za-z0-9]+BodyE")
+    if(line MATCHES " [DR] ${body}$")
+      math(EXPR bodies "${bodies} + 1")
+    elseif(NOT line MATCHES " B __odr_asan\\.${body}$")
+      message(FATAL_ERROR "${object} exports more than its body: ${line}")
     endif()
   endforeach()
-  message(STATUS "${object}: exports only its GemmBody")
+  if(NOT bodies EQUAL 1)
+    message(FATAL_ERROR "${object} exports ${bodies} bodies, not one")
+  endif()
+  message(STATUS "${object}: exports only its body")
   math(EXPR checked "${checked} + 1")
 endforeach()
 if(checked EQUAL 0)
-  message(FATAL_ERROR "no x86 GEMM body object among the library's objects")
+  message(FATAL_ERROR "no kernel body object among the objects given")
 endif()
