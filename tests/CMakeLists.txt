@@ -8,7 +8,7 @@ find_package(doctest REQUIRED)
 set(LWIT_FIXTURES_DIR ${CMAKE_BINARY_DIR}/fixtures CACHE PATH "Where generated reference data goes")
 set(LWIT_CONVERTERS_DIR ${PROJECT_SOURCE_DIR}/converters)
 
-# Shared test support: doctest main + allocation counting.
+# Shared test support: doctest main, allocation counting, the harness (test_harness.h).
 add_library(lwit_test_support STATIC
   support/doctest_main.cpp
   support/alloc_counter.cpp)
@@ -45,7 +45,7 @@ function(lwit_add_pytest name script)
     ENVIRONMENT "PYTHONPATH=${LWIT_CONVERTERS_DIR};LWIT_FIXTURES_DIR=${LWIT_FIXTURES_DIR};LWIT_BUILD_DIR=${CMAKE_BINARY_DIR}")
 endfunction()
 
-foreach(area weights threads converter detector policy agent memory)
+foreach(area weights threads kernels converter detector policy agent memory)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()

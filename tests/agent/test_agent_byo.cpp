@@ -15,15 +15,13 @@
 #include "lwit/agent.h"
 #include "lwit/thread_pool.h"
 #include "mapped_file.h"
+#include "test_harness.h"
 
 namespace {
 
 const std::string kFixtures = std::string(LWIT_FIXTURES_DIR) + "/policy";
 
-struct Workspace {
-  void* data = std::aligned_alloc(lwit::kAlignment, lwit::kAgentWorkspaceBytes);
-  ~Workspace() { std::free(data); }
-};
+using lwit_test::Workspace;  // tests/support/test_harness.h
 
 struct LoadedEpisode {
   lwit_io::Episode episode;
@@ -88,7 +86,7 @@ std::vector<uint8_t> run_episode(lwit::Agent& agent, const LoadedEpisode& e, lwi
 
 struct Fixture {
   lwit_io::MappedFile file;
-  Workspace workspace;
+  Workspace workspace{lwit::kAgentWorkspaceBytes};
   std::unique_ptr<lwit::Agent> agent{new lwit::Agent()};
   Fixture() {
     std::string error;
@@ -153,7 +151,7 @@ TEST_CASE("agent errors leave it usable") {
   lwit::Agent fresh;
   s = fresh.begin_episode("a", e.instructions.data(), 1, ex);
   CHECK(std::string(s.message).find("before init") != std::string::npos);
-  Workspace ws;
+  Workspace ws(lwit::kAgentWorkspaceBytes);
   s = fresh.init(fx.file.data(), fx.file.size(), ws.data, lwit::kAgentWorkspaceBytes / 2);
   CHECK(s.code == lwit::StatusCode::kWorkspaceTooSmall);
   s = fresh.init(fx.file.data(), fx.file.size() - 64, ws.data, lwit::kAgentWorkspaceBytes);
@@ -167,18 +165,18 @@ TEST_CASE("workspace sizes: the layout follows the size; too small or null is re
   lwit_io::MappedFile file;
   std::string error;
   REQUIRE_MESSAGE(file.open(kFixtures + "/policy.lwt", &error), error);
-  void* big = std::aligned_alloc(lwit::kAlignment, lwit::kAgentConcurrentWorkspaceBytes);
-  REQUIRE(big);
+  Workspace big(lwit::kAgentConcurrentWorkspaceBytes);
+  REQUIRE(big.data);
   std::unique_ptr<lwit::Agent> agent(new lwit::Agent());
 
   // The minimum and anything below the concurrent size: views one at a time.
-  lwit::Status s = agent->init(file.data(), file.size(), big, lwit::kAgentWorkspaceBytes);
+  lwit::Status s = agent->init(file.data(), file.size(), big.data, lwit::kAgentWorkspaceBytes);
   REQUIRE_MESSAGE(s.ok(), s.message);
   CHECK_FALSE(agent->concurrent_views());
-  s = agent->init(file.data(), file.size(), big, lwit::kAgentConcurrentWorkspaceBytes - 1);
+  s = agent->init(file.data(), file.size(), big.data, lwit::kAgentConcurrentWorkspaceBytes - 1);
   REQUIRE_MESSAGE(s.ok(), s.message);
   CHECK_FALSE(agent->concurrent_views());
-  s = agent->init(file.data(), file.size(), big, lwit::kAgentConcurrentWorkspaceBytes);
+  s = agent->init(file.data(), file.size(), big.data, lwit::kAgentConcurrentWorkspaceBytes);
   REQUIRE_MESSAGE(s.ok(), s.message);
   CHECK(agent->concurrent_views());
 
@@ -189,9 +187,9 @@ TEST_CASE("workspace sizes: the layout follows the size; too small or null is re
   REQUIRE_MESSAGE(s.ok(), s.message);
   s = agent->step_detections(e.frames[0].detections.get(), nullptr, ex, &r);
   REQUIRE_MESSAGE(s.ok(), s.message);
-  void* small = std::aligned_alloc(lwit::kAlignment, lwit::kAgentWorkspaceBytes);
-  REQUIRE(small);
-  s = agent->init(file.data(), file.size(), small, lwit::kAgentWorkspaceBytes - 1);
+  Workspace small(lwit::kAgentWorkspaceBytes);
+  REQUIRE(small.data);
+  s = agent->init(file.data(), file.size(), small.data, lwit::kAgentWorkspaceBytes - 1);
   CHECK(s.code == lwit::StatusCode::kWorkspaceTooSmall);
   CHECK(std::string(s.message).find("too small") != std::string::npos);
   s = agent->init(file.data(), file.size(), nullptr, lwit::kAgentConcurrentWorkspaceBytes);
@@ -216,8 +214,6 @@ TEST_CASE("workspace sizes: the layout follows the size; too small or null is re
   CHECK(!expected.empty());
   CHECK(after == expected);
   agent.reset();
-  std::free(small);
-  std::free(big);
 }
 
 TEST_CASE("the Agent object is small: the policy's tables are in the workspace, intact after steps") {

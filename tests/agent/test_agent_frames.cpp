@@ -18,25 +18,11 @@
 #include "lwit/agent.h"
 #include "lwit/thread_pool.h"
 #include "mapped_file.h"
+#include "test_harness.h"
 
 namespace {
 
-struct Workspace {
-  explicit Workspace(std::size_t bytes) : data(std::aligned_alloc(lwit::kAlignment, bytes)), size(bytes) {}
-  ~Workspace() { std::free(data); }
-  void* data;
-  std::size_t size;
-};
-
-// Reports 2 threads but runs [0, n) item by item in reverse order on the calling thread:
-// a lane that depended on another lane's order or grouping would show.
-class ReverseExecutor final : public lwit::Executor {
- public:
-  int threads() const override { return 2; }
-  void parallel_for(int64_t n, int64_t, lwit::RangeFn fn, void* ctx) override {
-    for (int64_t i = n - 1; i >= 0; --i) fn(ctx, i, i + 1);
-  }
-};
+using lwit_test::Workspace;  // tests/support/test_harness.h
 
 template <typename T>
 void append(const T* v, std::size_t n, std::vector<uint8_t>* out) {
@@ -136,7 +122,9 @@ TEST_CASE("whole episodes from frames: no heap allocation, identical across layo
   Frames episode;
   load_frames("heat_potato", 2, &episode);
   lwit::ThreadPool two(2), three(3);
-  ReverseExecutor reverse;
+  // Reports 2 threads but runs the items one by one in reverse order: a lane that depended
+  // on another lane's order or grouping would show.
+  lwit_test::ReverseExecutor reverse(2);
   struct Run {
     const char* name;
     lwit::Agent* agent;

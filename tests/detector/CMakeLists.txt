@@ -1,29 +1,5 @@
-# Detector tests. Kernels: optimized vs reference (exact), any thread count (exact).
-# Trunk and heads: vs torchvision (fixtures from converters, setup test fixtures_detector).
-# h3a: kernels + trunk tests (test_kernels_*, test_backbone_*); h3b: appends RPN / RoI /
-# heads / detector tests below.
-lwit_add_doctest(test_kernels_pool SOURCES test_kernels_pool.cpp LABELS "kernels;unit")
-# The same GEMM / conv tests once per GEMM body of the build (kernels/dispatch.h; h6):
-# test_kernels_<isa> selects it with LWIT_ISA and is skipped when the CPU lacks it;
-# test_kernels_bodies itself runs the dispatched default.
-lwit_add_doctest(test_kernels_bodies LABELS "kernels;unit" SOURCES test_kernels_gemm.cpp
-  test_kernels_conv.cpp test_kernels_isa.cpp)
-foreach(isa ${LWIT_KERNEL_ISAS})
-  add_test(NAME test_kernels_${isa} COMMAND test_kernels_bodies)
-  set_tests_properties(test_kernels_${isa} PROPERTIES ENVIRONMENT LWIT_ISA=${isa}
-    SKIP_RETURN_CODE 77 LABELS "kernels;unit")
-endforeach()
-if(LWIT_ISA_OBJECTS AND CMAKE_NM)
-  add_test(NAME test_kernels_body_symbols COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
-    "-DOBJECTS=${LWIT_ISA_OBJECTS}" -P ${CMAKE_CURRENT_SOURCE_DIR}/test_kernels_body_symbols.cmake)
-  set_tests_properties(test_kernels_body_symbols PROPERTIES LABELS "kernels;unit")
-endif()
-
-# h2 (issue 6): Winograd 3x3 conv vs the naive conv; loops over every GEMM body itself.
-lwit_add_doctest(test_kernels_winograd SOURCES test_kernels_winograd.cpp LABELS "kernels;unit")
-
-# --- h3b: RPN / RoI heads / masks / detector -------------------------------------------
-lwit_add_doctest(test_heads_kernels SOURCES test_heads_kernels.cpp LIBS lwit_threads LABELS detector)
+# Detector tests: trunk and heads vs torchvision (fixtures from converters, setup test
+# fixtures_detector). The kernels' own tests: tests/kernels/.
 # torchvision run on crafted inputs for the heads' ops (NMS, top-k, RoIAlign, anchors, ...).
 add_test(NAME fixtures_heads_ops
          COMMAND ${LWIT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/heads_ops_reference.py ${LWIT_FIXTURES_DIR}/heads_ops)

@@ -16,6 +16,7 @@
 #include "detector/detector.h"
 #include "heads_npy.h"
 #include "mapped_file.h"
+#include "test_harness.h"
 
 namespace heads_test {
 
@@ -67,16 +68,7 @@ inline BoundModel& bound_model() {
   return *m;
 }
 
-// A 64-byte aligned buffer for an Arena.
-struct Workspace {
-  explicit Workspace(std::size_t bytes) : storage(bytes + 64) {}
-  std::vector<uint8_t> storage;
-  lwit::Arena arena() {
-    uint8_t* p = storage.data();
-    const std::size_t pad = (64 - reinterpret_cast<std::uintptr_t>(p) % 64) % 64;
-    return lwit::Arena(p + pad, storage.size() - pad);
-  }
-};
+using lwit_test::Workspace;  // tests/support/test_harness.h
 
 inline double relative_l2(const float* a, const float* b, std::size_t n) {
   double num = 0.0, den = 0.0;

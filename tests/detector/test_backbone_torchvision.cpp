@@ -24,7 +24,7 @@
 #include "detector/preprocess.h"
 #include "detector/trunk.h"
 #include "detector/trunk_plan.h"
-#include "kernel_test_util.h"
+#include "test_harness.h"
 #include "lwit/model_file.h"
 #include "lwit/thread_pool.h"
 #include "mapped_file.h"

@@ -179,9 +179,9 @@ TEST_CASE("detect_proposals then detect_boxes, each in an arena of its stated si
     INFO(v.name);
     const std::vector<uint8_t> frame = load_frame(v);
     const Pass whole = run_pass(frame, lwit::serial_executor(), ws);
-    // Exactly the stated sizes (Workspace::arena() may give up to 64 bytes more).
-    lwit::Arena a(first.arena().alloc_bytes(1), lwit::kDetectorProposalsArenaBytes);
-    lwit::Arena b(second.arena().alloc_bytes(1), lwit::kDetectorBoxesArenaBytes);
+    // Exactly the stated sizes.
+    lwit::Arena a = first.arena();
+    lwit::Arena b = second.arena();
     lwit::ViewProposals proposals;
     lwit::Status st = lwit::detect_proposals(m.weights, frame.data(), a, lwit::serial_executor(), &proposals);
     REQUIRE_MESSAGE(st.ok(), st.message);

@@ -19,7 +19,7 @@
 #include "core/arena.h"
 #include "detector/detector.h"
 #include "heads_fixture.h"
-#include "kernel_test_util.h"
+#include "test_harness.h"
 #include "kernels/conv_batched.h"
 #include "kernels/dispatch.h"
 #include "kernels/reference/conv2d.h"

@@ -1,4 +1,4 @@
-# Policy tests: kernels vs their naive versions, the language side, and the whole C++
+# Policy tests (its kernels: tests/kernels/): the language side, and the whole C++
 # policy vs the PyTorch reference over whole episodes (fixtures from fixtures_policy).
 add_test(NAME fixtures_policy
   COMMAND ${LWIT_PYTHON} -m lwit.fixtures_policy ${LWIT_FIXTURES_DIR}/policy)
@@ -7,7 +7,6 @@ set_tests_properties(fixtures_policy PROPERTIES FIXTURES_SETUP policy_ref LABELS
 
 lwit_add_pytest(test_reference_policy ${CMAKE_CURRENT_SOURCE_DIR}/test_reference_policy.py)
 
-lwit_add_doctest(test_policy_kernels SOURCES test_policy_kernels.cpp LABELS unit LIBS lwit_threads)
 lwit_add_doctest(test_policy_mask_decoder SOURCES test_policy_mask_decoder.cpp LABELS unit
   LIBS lwit_threads)
 lwit_add_doctest(test_policy_language SOURCES test_policy_language.cpp policy_fixture.cpp

@@ -24,7 +24,7 @@
 #include <vector>
 
 #include "alloc_counter.h"
-#include "kernel_test_util.h"
+#include "test_harness.h"
 #include "kernels/dispatch.h"
 #include "kernels/reference/conv2d.h"
 #include "kernels/winograd_conv3x3.h"

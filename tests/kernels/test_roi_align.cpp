@@ -1,11 +1,9 @@
-// The detector heads' own kernels against their naive references: RoIAlign (borders,
-// degenerate and tiny boxes, all levels, both pooled sizes, aligned or not) must be
-// bit-identical; NMS must keep exactly what the naive greedy loop keeps in the same order
-// (ties, identical boxes, zero boxes, thresholds); batched NMS's two paths must agree with a
-// naive per-group NMS. No heap allocation in any of them.
+// RoIAlign against its naive reference, bit for bit, on every body of the kernel table
+// (plain, AVX2, AVX-512, NEON): the CHW and channels-last paths (borders, degenerate and tiny
+// boxes, all levels, both pooled sizes, aligned or not), the channels-last copy, and the
+// detector's box RoIAlign over the whole pyramid on 1, 2 and 3 threads. No heap allocation.
 #include <doctest/doctest.h>
 
-#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstring>
@@ -16,20 +14,16 @@
 #include "core/arena.h"
 #include "detector/roi_heads.h"
 #include "kernels/dispatch.h"
-#include "kernels/nms.h"
-#include "kernels/reference/nms.h"
 #include "kernels/reference/roi_align.h"
 #include "kernels/roi_align.h"
 #include "lwit/thread_pool.h"
+#include "test_boxes.h"
+#include "test_harness.h"
 
 namespace {
 
-std::vector<float> random_vector(std::mt19937& rng, std::size_t n) {
-  std::normal_distribution<float> d(0.0f, 1.0f);
-  std::vector<float> v(n);
-  for (float& x : v) x = d(rng);
-  return v;
-}
+using lwit_test::as_boxes;
+using lwit_test::Box4;
 
 std::vector<std::array<float, 4>> test_boxes(std::mt19937& rng, float image) {
   std::vector<std::array<float, 4>> boxes = {
@@ -47,54 +41,6 @@ std::vector<std::array<float, 4>> test_boxes(std::mt19937& rng, float image) {
   return boxes;
 }
 
-struct Box4 {
-  float v[4];
-};
-
-std::vector<Box4> random_nms_boxes(std::mt19937& rng, int n, float max_side) {
-  std::uniform_real_distribution<float> pos(0.0f, 300.0f), side(1.0f, max_side);
-  std::vector<Box4> b(n);
-  for (Box4& x : b) {
-    x.v[0] = pos(rng);
-    x.v[1] = pos(rng);
-    x.v[2] = x.v[0] + side(rng);
-    x.v[3] = x.v[1] + side(rng);
-  }
-  return b;
-}
-
-constexpr lwit::kernels::Isa kAllIsas[] = {lwit::kernels::Isa::kPlain, lwit::kernels::Isa::kAvx2,
-                                           lwit::kernels::Isa::kAvx512, lwit::kernels::Isa::kNeon};
-
-const float (*as_boxes(const std::vector<Box4>& b))[4] {
-  return reinterpret_cast<const float(*)[4]>(b.data());
-}
-
-// The visiting order nms() uses: decreasing score, ties by increasing index.
-std::vector<int64_t> sorted_order(const std::vector<float>& scores) {
-  std::vector<int64_t> order(scores.size());
-  for (std::size_t i = 0; i < order.size(); ++i) order[i] = int64_t(i);
-  std::stable_sort(order.begin(), order.end(), [&](int64_t a, int64_t b) { return scores[a] > scores[b]; });
-  return order;
-}
-
-std::vector<int64_t> run_nms(const std::vector<Box4>& boxes, const std::vector<float>& scores, double t) {
-  std::vector<uint8_t> buffer(lwit::nms_scratch_bytes(int64_t(boxes.size())) + 64);
-  lwit::Arena arena(buffer.data(), buffer.size());
-  std::vector<int64_t> keep(boxes.size());
-  const int64_t kept = lwit::nms(as_boxes(boxes), scores.data(), int64_t(boxes.size()), t, arena, keep.data());
-  REQUIRE(kept >= 0);
-  keep.resize(kept);
-  return keep;
-}
-
-std::vector<int64_t> naive_nms(const std::vector<Box4>& boxes, const std::vector<float>& scores, double t) {
-  const std::vector<int64_t> order = sorted_order(scores);
-  std::vector<int64_t> keep(boxes.size());
-  keep.resize(lwit::reference::nms_in_order(as_boxes(boxes), order.data(), int64_t(order.size()), t, keep.data()));
-  return keep;
-}
-
 }  // namespace
 
 TEST_CASE("roi_align (CHW and channels-last bodies) equals the naive reference bit for bit") {
@@ -109,7 +55,7 @@ TEST_CASE("roi_align (CHW and channels-last bodies) equals the naive reference b
   for (int channels : {5, 83}) {
     for (int level = 0; level < 4; ++level) {
       const int size = 80 >> level;
-      const std::vector<float> feature = random_vector(rng, std::size_t(channels) * size * size);
+      const std::vector<float> feature = lwit_test::normal_floats(rng, std::size_t(channels) * size * size);
       std::vector<float> hwc(feature.size());
       for (int c = 0; c < channels; ++c)
         for (int p = 0; p < size * size; ++p) hwc[std::size_t(p) * channels + c] = feature[std::size_t(c) * size * size + p];
@@ -133,7 +79,7 @@ TEST_CASE("roi_align (CHW and channels-last bodies) equals the naive reference b
                                << aligned << " ratio " << ratio << " box " << box[0] << "," << box[1]
                                << "," << box[2] << "," << box[3]);
               // Every body on the CHW map and on a transposed (channels-last) copy of it.
-              for (lwit::kernels::Isa isa : kAllIsas) {
+              for (lwit::kernels::Isa isa : lwit_test::available_isas()) {
                 if (!lwit::kernels::set_isa(isa)) continue;
                 std::vector<float> fast(naive.size(), -1.0f);
                 {
@@ -167,12 +113,12 @@ TEST_CASE("roi_align_channels_last is the transposed copy on every body") {
   // start and end off any vector boundary.
   for (int channels : {16, 37, 256}) {
     const int height = 9, width = 13, plane = height * width;
-    const std::vector<float> chw = random_vector(rng, std::size_t(channels) * plane);
+    const std::vector<float> chw = lwit_test::normal_floats(rng, std::size_t(channels) * plane);
     for (const std::array<int, 2>& range : std::vector<std::array<int, 2>>{{0, plane}, {5, 6}, {3, 100}, {17, 50}}) {
       std::vector<float> want(chw.size(), -1.0f);
       for (int p = range[0]; p < range[1]; ++p)
         for (int c = 0; c < channels; ++c) want[std::size_t(p) * channels + c] = chw[std::size_t(c) * plane + p];
-      for (lwit::kernels::Isa isa : kAllIsas) {
+      for (lwit::kernels::Isa isa : lwit_test::available_isas()) {
         if (!lwit::kernels::set_isa(isa)) continue;
         std::vector<float> got(chw.size(), -1.0f);
         {
@@ -195,12 +141,12 @@ TEST_CASE("box RoIAlign over the channels-last pyramid: bit-identical to the CHW
   lwit::FpnFeatures pyramid;
   for (int l = 0; l < lwit::kRoiLevels; ++l) {
     const int size = lwit::fpn_level_size(l);
-    levels.push_back(random_vector(rng, std::size_t(lwit::kFpnChannels) * size * size));
+    levels.push_back(lwit_test::normal_floats(rng, std::size_t(lwit::kFpnChannels) * size * size));
     pyramid.level[l] = levels.back().data();
     pyramid.height[l] = pyramid.width[l] = size;
   }
   // 600 boxes: two visiting-order blocks of up to 512; every level; edge cases.
-  std::vector<Box4> boxes = random_nms_boxes(rng, 590, 320.0f);
+  std::vector<Box4> boxes = lwit_test::random_boxes(rng, 590, 320.0f);
   const float nan = std::nanf("");
   for (const Box4& b : std::vector<Box4>{{{0, 0, 0, 0}}, {{-50, -50, 10, 10}}, {{290, 290, 400, 400}}, {{0, 0, 300, 300}},
                                         {{nan, 10, 20, 30}}, {{5, 5, 5.5f, 300}}, {{100, 100, 100, 100}},
@@ -253,124 +199,4 @@ TEST_CASE("roi_align of a region outside the map is zero; inside a constant map 
   const float inside[4] = {1.0f, 2.0f, 8.0f, 9.0f};
   lwit::roi_align(s, feature.data(), inside, samples.data(), out.data());
   for (float v : out) CHECK(v == doctest::Approx(3.5f).epsilon(1e-6));
-}
-
-TEST_CASE("nms keeps what the naive greedy loop keeps, in the same order") {
-  std::mt19937 rng(11);
-  const lwit::kernels::Isa initial = lwit::kernels::active_isa();
-  for (int trial = 0; trial < 30; ++trial) {
-    const int n = 1 + int(rng() % 400);
-    std::vector<Box4> boxes = random_nms_boxes(rng, n, trial % 2 ? 40.0f : 150.0f);
-    std::vector<float> scores(n);
-    for (float& s : scores) s = float(rng() % (trial % 3 == 0 ? 5 : 100000)) / 7.0f;  // ties every 3rd
-    if (trial % 5 == 0) {  // identical and zero-area boxes
-      for (int i = 0; i < n / 3; ++i) boxes[i] = boxes[0];
-      for (int i = n / 3; i < n / 2; ++i) boxes[i].v[2] = boxes[i].v[0];
-    }
-    for (double t : {0.0, 0.3, 0.5, 0.7, 1.0}) {
-      const std::vector<int64_t> want = naive_nms(boxes, scores, t);
-      for (lwit::kernels::Isa isa : kAllIsas) {  // every compiled copy of the suppression loop
-        if (!lwit::kernels::set_isa(isa)) continue;
-        INFO("trial " << trial << " n " << n << " threshold " << t << " body " << lwit::kernels::isa_name(isa));
-        CHECK(run_nms(boxes, scores, t) == want);
-      }
-      lwit::kernels::set_isa(initial);
-    }
-  }
-}
-
-TEST_CASE("nms compares the float IoU with the double threshold exactly") {
-  // IoU of these two boxes in float, as nms computes it: 7 * 10 / (100 + 100 - 70).
-  const std::vector<Box4> boxes = {Box4{{0.0f, 0.0f, 10.0f, 10.0f}}, Box4{{3.0f, 0.0f, 13.0f, 10.0f}}};
-  const std::vector<float> scores = {2.0f, 1.0f};
-  const float inter = 7.0f * 10.0f;
-  const float iou = inter / (100.0f + 100.0f - inter);
-  const double at = double(iou);
-  const double below = std::nextafter(at, 0.0), above = std::nextafter(at, 1.0);  // not floats
-  const lwit::kernels::Isa initial = lwit::kernels::active_isa();
-  for (lwit::kernels::Isa isa : kAllIsas) {
-    if (!lwit::kernels::set_isa(isa)) continue;
-    INFO("body " << lwit::kernels::isa_name(isa));
-    CHECK(run_nms(boxes, scores, at) == std::vector<int64_t>{0, 1});     // iou > at: false
-    CHECK(run_nms(boxes, scores, above) == std::vector<int64_t>{0, 1});
-    CHECK(run_nms(boxes, scores, below) == std::vector<int64_t>{0});     // iou > below: true
-    CHECK(naive_nms(boxes, scores, below) == std::vector<int64_t>{0});
-    CHECK(naive_nms(boxes, scores, at) == std::vector<int64_t>{0, 1});
-  }
-  lwit::kernels::set_isa(initial);
-}
-
-TEST_CASE("nms corner cases") {
-  std::vector<Box4> boxes = {{{0, 0, 10, 10}}, {{0, 0, 10, 10}}, {{0, 0, 10, 10}}};
-  std::vector<float> scores = {0.5f, 0.9f, 0.5f};
-  CHECK(run_nms(boxes, scores, 0.5) == std::vector<int64_t>{1});
-  CHECK(run_nms(boxes, scores, 1.0).size() == 3);  // IoU 1 is not > 1
-  // Zero-area boxes: IoU is 0/0 = NaN, never > threshold: all kept.
-  std::vector<Box4> zeros = {{{5, 5, 5, 5}}, {{5, 5, 5, 5}}};
-  CHECK(run_nms(zeros, {0.2f, 0.1f}, 0.5) == std::vector<int64_t>{0, 1});
-  CHECK(run_nms({}, {}, 0.5).empty());
-  // An IoU equal to the threshold is kept; just above the threshold it is suppressed.
-  std::vector<Box4> half = {{{0, 0, 10, 10}}, {{0, 0, 10, 20.0f / 3.0f}}};
-  const float iou = lwit::reference::box_iou(half[0].v, half[1].v);
-  CHECK(run_nms(half, {0.9f, 0.8f}, double(iou)).size() == 2);
-  CHECK(run_nms(half, {0.9f, 0.8f}, std::nextafter(double(iou), 0.0)).size() == 1);
-}
-
-TEST_CASE("batched_nms: both paths equal a naive per-group nms on well-separated scores") {
-  std::mt19937 rng(5);
-  for (int n : {50, 999, 1000, 1001, 2500}) {
-    std::vector<Box4> boxes = random_nms_boxes(rng, n, 80.0f);
-    std::vector<float> scores(n);
-    for (int i = 0; i < n; ++i) scores[i] = float(i) / float(n) + 0.25f / float(n) * float(rng() % 3);
-    std::shuffle(scores.begin(), scores.end(), rng);
-    std::vector<int32_t> groups(n);
-    for (int32_t& g : groups) g = int32_t(rng() % 7);
-    std::vector<uint8_t> buffer(lwit::batched_nms_scratch_bytes(n, 7) + 64);
-    lwit::Arena arena(buffer.data(), buffer.size());
-    std::vector<int64_t> keep(n);
-    int64_t kept;
-    {
-      lwit_test::AllocationCounter counter;
-      kept = lwit::batched_nms(as_boxes(boxes), scores.data(), groups.data(), n, 0.5, arena, keep.data());
-      CHECK(counter.count() == 0);
-    }
-    REQUIRE(kept >= 0);
-    keep.resize(kept);
-    // Naive: per group in increasing index order, then all kept by decreasing score.
-    std::vector<int64_t> expected;
-    for (int32_t g = 0; g < 7; ++g) {
-      std::vector<Box4> gb;
-      std::vector<float> gs;
-      std::vector<int64_t> members;
-      for (int i = 0; i < n; ++i) {
-        if (groups[i] == g) {
-          gb.push_back(boxes[i]);
-          gs.push_back(scores[i]);
-          members.push_back(i);
-        }
-      }
-      for (int64_t k : naive_nms(gb, gs, 0.5)) expected.push_back(members[k]);
-    }
-    std::sort(expected.begin(), expected.end(), [&](int64_t a, int64_t b) { return scores[a] > scores[b]; });
-    INFO("n " << n);
-    CHECK(keep == expected);
-  }
-}
-
-TEST_CASE("top_k and sort order by decreasing score") {
-  std::mt19937 rng(9);
-  for (int n : {1, 10, 300, 5000, 70000}) {
-    std::vector<float> scores(n);
-    for (float& s : scores) s = float(rng() % 1000);
-    std::vector<lwit::ScoredIndex> items(n);
-    lwit::make_scored_indices(scores.data(), n, items.data());
-    const int k = std::min(n, 1000);
-    lwit::top_k_by_score(items.data(), n, k);
-    std::vector<float> sorted = scores;
-    std::sort(sorted.begin(), sorted.end(), std::greater<float>());
-    for (int i = 0; i < k; ++i) {
-      CHECK(items[i].score == sorted[i]);
-      CHECK(scores[items[i].index] == items[i].score);
-    }
-  }
 }

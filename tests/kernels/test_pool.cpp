@@ -8,7 +8,7 @@
 #include <limits>
 #include <vector>
 
-#include "kernel_test_util.h"
+#include "test_harness.h"
 #include "kernels/pool.h"
 #include "kernels/reference/pool.h"
 #include "kernels/reference/upsample.h"

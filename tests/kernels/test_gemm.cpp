@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "alloc_counter.h"
-#include "kernel_test_util.h"
+#include "test_harness.h"
 #include "kernels/gemm.h"
 #include "kernels/reference/gemm.h"
 

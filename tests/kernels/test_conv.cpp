@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "alloc_counter.h"
-#include "kernel_test_util.h"
+#include "test_harness.h"
 #include "kernels/conv2d.h"
 #include "kernels/conv_transpose2d.h"
 #include "kernels/reference/conv2d.h"
