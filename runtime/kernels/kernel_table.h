@@ -10,7 +10,7 @@
 //
 // Adding an op: a body struct of function pointers in the op's <op>_body.h, one instance
 // per ISA (kernels/simd/<op>_body.cpp compiled once per vector ISA, plus the plain one),
-// a pointer here, and a line in kernel_table.cpp's make_kernel_table(). Adding an ISA
+// a pointer here, and a line in kernel_table.cpp's compiled_table(). Adding an ISA
 // variant that is not a new fp32 family (int8 dot-product instructions): a CpuFeature bit,
 // its detection in cpu_features(), and the choice among the variants in
 // make_kernel_table() from the features. See kernels/README.md.
