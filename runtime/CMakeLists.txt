@@ -60,6 +60,7 @@ set_source_files_properties(
 # The Winograd conv's per-body copies of its transforms must round alike (no FMA contraction).
 set_source_files_properties(kernels/winograd_conv3x3.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
+include(kernels/int8/int8_bodies.cmake)
 add_library(lwit STATIC ${LWIT_RUNTIME_SOURCES})
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/kernels/dispatch.cpp PROPERTIES
   COMPILE_DEFINITIONS "${LWIT_ISA_DEFINES}")
