@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Cross-builds the runtime and its C++ tests for AArch64 (cmake/aarch64-linux-gnu.cmake)
 # and runs, under qemu-aarch64, every C++ test program that needs no fixture made by
-# torch: the kernels on their NEON and plain bodies, threads, policy kernels, heads
+# torch: the kernels on their NEON and plain bodies (fp32, and int8: test_int8_neondot runs
+# the dotprod body under QEMU_CPU=max and fails if it is missing), threads, policy kernels, heads
 # kernels, the weight-file reader (its small fixtures come from numpy on the host).
 # Tests that read images or .npy through lwit_io are not built: there is no arm64 libstb.
 #   scripts/test-aarch64.sh   build in build-aarch64/ (or $LWIT_AARCH64_BUILD_DIR)

@@ -65,8 +65,6 @@ std::vector<uint8_t> random_u8(std::size_t n, Rng& rng, int lo, int hi) {
 
 std::vector<Body> bodies_under_test() {
   std::vector<Body> all;
-  const Int8Isa isas[] = {Int8Isa::kPlain,      Int8Isa::kAvx2, Int8Isa::kAvxVnni, Int8Isa::kAvx512Bw,
-                          Int8Isa::kAvx512Vnni, Int8Isa::kNeon, Int8Isa::kNeonDot};
   const char* want = std::getenv("LWIT_INT8_ISA");
   if (want && *want) {
 #if defined(__x86_64__)
@@ -83,15 +81,9 @@ std::vector<Body> bodies_under_test() {
                  require && *require == '1' ? "" : ", skipped");
     std::exit(require && *require == '1' ? 1 : 77);
   }
-  for (Int8Isa isa : isas)
-    if (lwit::kernels::int8_isa_available(isa))
-      all.push_back(Body{lwit::kernels::int8_isa_name(isa), lwit::kernels::int8_gemm_body(isa)});
-#if defined(__x86_64__)
-  if (lwit::kernels::int8_isa_available(Int8Isa::kAvx512Bw))
-    all.push_back(Body{"avx512vnni-emulated", &lwit::int8_detail::kInt8TestAvx512VnniEmulated});
-  if (lwit::kernels::int8_isa_available(Int8Isa::kAvx2))
-    all.push_back(Body{"avxvnni-emulated", &lwit::int8_detail::kInt8TestAvxVnniEmulated});
-#endif
+  // Unset: the dispatched body (ctest runs every other one through LWIT_INT8_ISA).
+  const Int8Isa best = lwit::kernels::best_int8_isa();
+  all.push_back(Body{lwit::kernels::int8_isa_name(best), lwit::kernels::int8_gemm_body(best)});
   return all;
 }
 

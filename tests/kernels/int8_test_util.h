@@ -48,7 +48,8 @@ struct Body {
 };
 // LWIT_INT8_ISA=name: that body alone (exit 77, "skipped", when this CPU lacks it; a test
 // harness that requires it sets LWIT_INT8_REQUIRE=1 to make that a failure instead);
-// unset: every body this build and CPU can run, the emulated VNNI bodies included.
+// unset: the dispatched body. "avx512vnni-emulated" / "avxvnni-emulated": the VNNI
+// bodies' loops with vpdpbusd emulated (int8_bodies_emulated.cpp).
 std::vector<Body> bodies_under_test();
 
 }  // namespace int8_test
