@@ -72,14 +72,30 @@ Status winograd_f4_bytes(const TensorView& t, uint64_t* bytes) {
   return Status::Ok();
 }
 
+// Layout 4: an i8 [out, ...] as out rows of K = numel / out bytes, each padded to 4.
+Status int8_rows4_bytes(const TensorView& t, uint64_t* bytes) {
+  if (t.dtype != DType::kI8 || t.ndim < 2) {
+    return Status::Error(StatusCode::kBadModel, "tensor %s: layout 4 (%s) needs an i8 of 2 to 4 dims, file has %s of %u",
+                         t.name, layout_name(t.layout), dtype_name(t.dtype), t.ndim);
+  }
+  const uint64_t k = *bytes / t.shape[0];  // exact (i8: bytes = numel)
+  const uint64_t padded = (k + 3) / 4 * 4;  // k < 2^62: no overflow
+  if (padded > UINT64_MAX / t.shape[0]) {
+    return Status::Error(StatusCode::kBadModel, "tensor %s: shape overflows 64 bits", t.name);
+  }
+  *bytes = padded * t.shape[0];
+  return Status::Ok();
+}
+
 Status layout_bytes(const TensorView& t, uint64_t* bytes) {
   if (t.layout == kLayoutFcPanels) return fc_panel_bytes(t, bytes);
   if (t.layout == kLayoutWinogradF4) return winograd_f4_bytes(t, bytes);
+  if (t.layout == kLayoutInt8Rows4) return int8_rows4_bytes(t, bytes);
   return Status::Ok();
 }
 
 bool layout_is_padded(uint32_t layout) {
-  return layout == kLayoutFcPanels || layout == kLayoutWinogradF4;
+  return layout == kLayoutFcPanels || layout == kLayoutWinogradF4 || layout == kLayoutInt8Rows4;
 }
 
 // One table entry: name rules and sort order, dtype, shape, size, placement.
@@ -194,6 +210,7 @@ const char* layout_name(uint32_t layout) {
     case kLayoutRowMajor: return "row-major";
     case kLayoutFcPanels: return "fc-panels-32";
     case kLayoutWinogradF4: return "winograd-f4";
+    case kLayoutInt8Rows4: return "int8-rows4";
   }
   return "reserved";
 }
@@ -285,6 +302,8 @@ Status ModelFile::open(const void* data, std::size_t size, const OpenOptions& op
                              name, stored_crc, data_crc);
       }
     }
+    LWIT_RETURN_IF_ERROR(weights_internal::check_quantization_values(
+        name, static_cast<DType>(load_u32(e + 64)), base + offset, bytes));
     prev_end = offset + bytes;
   }
   if (!all_zero(base + prev_end, h.file_bytes - prev_end)) {

@@ -30,6 +30,13 @@ Status check_header(const uint8_t* base, std::size_t size, Header* out);
 // The meta block: checksum, sizes against this build, settings.
 Status check_meta(const uint8_t* meta, uint32_t stored_crc, ModelMeta* out);
 
+// The values of a quantisation parameter tensor, recognised by its name's suffix
+// (FORMAT.md "Quantisation"): `.scale`, `.input_scale`, `.output_scale` f32, finite and
+// > 0; `.multiplier` i32 in [0, 2^31); `.shift` i32 in [1, 62]; `.input_zero_point`,
+// `.output_zero_point` i32 in [0, 255]. Other tensors pass.
+Status check_quantization_values(const char* name, DType dtype, const uint8_t* data,
+                                 uint64_t bytes);
+
 inline bool all_zero(const uint8_t* p, uint64_t n) {
   for (uint64_t i = 0; i < n; ++i) {
     if (p[i] != 0) return false;

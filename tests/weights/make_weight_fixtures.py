@@ -39,14 +39,36 @@ def small_tensors(vocab=VOCAB):
     w = ((np.arange(2 * 3 * 9) % 7) - 3).astype(np.float32).reshape(2, 3, 3, 3) * np.float32(0.375)
     t["test.conv3x3.weight"] = w
     t["test.conv3x3.weight_wf4"] = w
+    t.update(quantized_layer())
     return t
+
+
+def quantized_layer(**changes):
+    """An int8 layer's tensors (FORMAT.md "Quantisation"): an i8 weight [2, 3, 2, 2] in layout
+    4 (K = 12, so its rows need no padding and the writer stores it as is), its per-channel
+    scales, multipliers and shifts, and the input's and output's scale and zero point;
+    `changes` replaces some by name suffix (the bad_*.lwt files)."""
+    q = {
+        "test.q.weight": ((np.arange(24) % 255) - 127).astype(np.int8).reshape(2, 3, 2, 2),
+        "test.q.weight.scale": np.array([0.01, 0.02], dtype=np.float32),
+        "test.q.weight.multiplier": np.array([1 << 30, 2 ** 31 - 1], dtype=np.int32),
+        "test.q.weight.shift": np.array([1, 62], dtype=np.int32),
+        "test.q.input_scale": np.array([0.05], dtype=np.float32),
+        "test.q.input_zero_point": np.array([0], dtype=np.int32),
+        "test.q.output_scale": np.array([0.1], dtype=np.float32),
+        "test.q.output_zero_point": np.array([255], dtype=np.int32),
+    }
+    for suffix, value in changes.items():
+        q["test.q." + suffix.replace("__", ".")] = value
+    return q
 
 
 def write(out_dir, name, tensors, meta=None):
     meta = meta or lwt_format.default_meta(len(VOCAB))
     path = out_dir / name
     lwt_format.write_lwt(path, meta, tensors, layouts={"test.packed": 3, "test.fc_panels": 1,
-                                                         "test.conv3x3.weight_wf4": 2})
+                                                         "test.conv3x3.weight_wf4": 2,
+                                                         "test.q.weight": 4})
     # The Python reader checks the writer's checksums: both sides agree on them.
     lwt_format.read_lwt(path)
     return path
@@ -132,6 +154,22 @@ def bad_files():
     t = small_tensors()
     t["meta.view_names.offsets"] = t["meta.view_names.offsets"].astype(np.int32)
     out["bad_offsets_dtype.lwt"] = t
+
+    # Quantisation parameters outside their rules (FORMAT.md "Quantisation").
+    f32, i32 = np.float32, np.int32
+    for name, change in {
+        "bad_scale_zero.lwt": {"weight__scale": np.array([0.01, 0.0], dtype=f32)},
+        "bad_scale_negative.lwt": {"weight__scale": np.array([-0.01, 0.02], dtype=f32)},
+        "bad_scale_nan.lwt": {"input_scale": np.array([np.nan], dtype=f32)},
+        "bad_scale_inf.lwt": {"output_scale": np.array([np.inf], dtype=f32)},
+        "bad_scale_dtype.lwt": {"input_scale": np.array([1], dtype=i32)},
+        "bad_multiplier.lwt": {"weight__multiplier": np.array([-1, 5], dtype=i32)},
+        "bad_shift.lwt": {"weight__shift": np.array([1, 63], dtype=i32)},
+        "bad_zero_point.lwt": {"input_zero_point": np.array([256], dtype=i32)},
+    }.items():
+        t = small_tensors()
+        t.update(quantized_layer(**change))
+        out[name] = t
     return out
 
 

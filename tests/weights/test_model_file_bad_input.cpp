@@ -352,6 +352,53 @@ TEST_CASE("layout 2 entries: f32 [out,in,3,3], bytes of 36 padded planes") {
   }
 }
 
+TEST_CASE("layout 4 entries: an i8 of 2 to 4 dims, rows padded to 4 bytes") {
+  const FileBuffer f = small_file();
+  {
+    // test.i8 [3,5] in layout 4 stores 3 rows of 8 bytes: its 15 bytes are refused.
+    FileBuffer g = f;
+    g.put_u32(g.entry_of("test.i8") + 108, lwit::kLayoutInt8Rows4);
+    g.fix_table_crc();
+    expect_refused(g, "tensor test.i8: bytes is 15, i8 [3,5] in layout int8-rows4 needs 24");
+  }
+  {
+    FileBuffer g = f;
+    g.put_u32(g.entry_of("test.u8_4d") + 108, lwit::kLayoutInt8Rows4);
+    g.fix_table_crc();
+    expect_refused(g, "tensor test.u8_4d: layout 4 (int8-rows4) needs an i8 of 2 to 4 dims, file has u8");
+  }
+  ModelFile m;
+  REQUIRE(m.open(f.data(), f.size()).ok());
+  lwit::TensorView t;
+  REQUIRE(m.require("test.q.weight", lwit::DType::kI8, {2, 3, 2, 2}, &t, lwit::kLayoutInt8Rows4).ok());
+  CHECK(t.bytes == 24);
+}
+
+TEST_CASE("quantisation parameters outside their rules are refused naming the tensor") {
+  const struct {
+    const char* file;
+    const char* message;
+  } cases[] = {
+      {"bad_scale_zero.lwt", "tensor test.q.weight.scale: element 1 is 0; a scale must be finite and > 0"},
+      {"bad_scale_negative.lwt", "tensor test.q.weight.scale: element 0 is -0.01; a scale must be finite and > 0"},
+      {"bad_scale_nan.lwt", "tensor test.q.input_scale: element 0 is nan; a scale must be finite and > 0"},
+      {"bad_scale_inf.lwt", "tensor test.q.output_scale: element 0 is inf; a scale must be finite and > 0"},
+      {"bad_scale_dtype.lwt", "tensor test.q.input_scale: a quantisation scale must be f32, file has i32"},
+      {"bad_multiplier.lwt", "tensor test.q.weight.multiplier: element 0 is -1; a multiplier must be in [0, 2147483647]"},
+      {"bad_shift.lwt", "tensor test.q.weight.shift: element 1 is 63; a shift must be in [1, 62]"},
+      {"bad_zero_point.lwt", "tensor test.q.input_zero_point: element 0 is 256; a zero point must be in [0, 255]"},
+  };
+  for (const auto& c : cases) {
+    CAPTURE(std::string(c.file));
+    const FileBuffer f = lwit_test::read_file(lwit_test::weights_fixture(c.file));
+    REQUIRE_MESSAGE(!f.empty(), "missing fixture ", c.file);
+    expect_refused(f, c.message);
+    // Checked without the data checksums too: the values are read, not only summed.
+    const Status s = open(f, false);
+    CHECK_FALSE(s.ok());
+  }
+}
+
 TEST_CASE("tensor names: NUL-terminated, printable, padded, strictly sorted") {
   const FileBuffer f = small_file();
   auto with_name = [&](uint32_t i, const char* bytes, std::size_t n) {

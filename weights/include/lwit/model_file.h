@@ -36,7 +36,13 @@ constexpr uint32_t kFcPanelRows = 32;
 constexpr uint32_t kLayoutWinogradF4 = 2;
 constexpr uint32_t kWinogradF4Points = 36;
 constexpr uint32_t kWinogradF4PointPad = 16;
-const char* layout_name(uint32_t layout);  // "row-major", "fc-panels-32", "winograd-f4"; "reserved" otherwise
+// An int8 weight (i8, ndim >= 2: [out, in] or [out, in, kh, kw]) as out rows of K = the
+// product of the other dims, each row zero-padded to a multiple of 4 bytes: element (o, k)
+// at o * round_up(K, 4) + k; bytes = out * round_up(K, 4). The W operand of the int8 GEMM
+// (kernels/int8/int8_gemm.h), read in place.
+constexpr uint32_t kLayoutInt8Rows4 = 4;
+// "row-major", "fc-panels-32", "winograd-f4", "int8-rows4"; "reserved" otherwise
+const char* layout_name(uint32_t layout);
 
 struct TensorView {
   const char* name = nullptr;  // NUL-terminated, inside the file
