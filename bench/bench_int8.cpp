@@ -202,6 +202,27 @@ void BM_Int8Fc(benchmark::State& state) {
   set_int8_rate(state, double(M) * N * K, pool.threads());
 }
 
+// args: M, N, K, threads: X a plain u8 [K x N] (a conv's GEMM without the im2col).
+void BM_Int8Gemm(benchmark::State& state) {
+  if (!select_body(state)) return;
+  const int M = int(state.range(0)), N = int(state.range(1)), K = int(state.range(2));
+  lwit::ThreadPool pool(int(state.range(3)));
+  Operands op(M, K);
+  const auto x = filled_u8(std::size_t(K) * N);
+  std::vector<uint8_t> y(std::size_t(M) * N);
+  lwit::Int8Output out;
+  out.u8 = y.data();
+  out.ld = N;
+  Int8Scratch scratch;
+  for (auto _ : state) {
+    const lwit::Status st = lwit::int8_gemm(M, N, K, op.weights, x.data(), N, op.rq, out,
+                                            scratch.arena, pool);
+    if (!st.ok()) state.SkipWithError(st.message);
+    benchmark::DoNotOptimize(y.data());
+  }
+  set_int8_rate(state, double(M) * N * K, pool.threads());
+}
+
 // args: in_c, hw, out_c, kernel, stride, threads (conv2d's BM_Conv2d arguments).
 void BM_Int8Conv2d(benchmark::State& state) {
   if (!select_body(state)) return;
@@ -236,6 +257,11 @@ BENCHMARK(BM_Int8Fc)
     ->Args({1024, 1000, 12544, 1})  // box head fc6
     ->Args({1024, 1000, 1024, 1})   // fc7
     ->Args({1024, 1000, 12544, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_Int8Gemm)
+    ->ArgNames({"M", "N", "K", "threads"})
+    ->Args({256, 6400, 2304, 1})  // the 256 -> 256 3x3 conv at 80x80 as a plain GEMM
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK(BM_Int8Conv2d)

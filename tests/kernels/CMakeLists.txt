@@ -35,3 +35,8 @@ if(TARGET test_int8_kernels)
       ENVIRONMENT "LWIT_INT8_REQUIRE_DOTPROD=1;QEMU_CPU=max")
   endif()
 endif()
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND CMAKE_NM)
+  add_test(NAME test_int8_body_symbols COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
+    "-DOBJECTS=$<TARGET_OBJECTS:lwit>" -P ${CMAKE_CURRENT_SOURCE_DIR}/test_int8_body_symbols.cmake)
+  set_tests_properties(test_int8_body_symbols PROPERTIES LABELS "kernels;unit")
+endif()
