@@ -229,31 +229,34 @@ void int8_row_sums(const int8_t* W, int M, int K, int ldw, int32_t* row_sums) {
   }
 }
 
-Status int8_gemm(int M, int N, int K, const Int8Weights& W, const uint8_t* X, int ldx,
-                 const Int8Requant& rq, const Int8Output& out, Arena& scratch, Executor& executor) {
+namespace {
+
+// int8_gemm / int8_gemm_xt: X (ld >= ld_min) packed by `packer`.
+Status plain_gemm(void (*packer)(const void*, int, int, int, uint8_t*), const char* ld_name,
+                  int ld_min, int M, int N, int K, const Int8Weights& W, const uint8_t* X, int ld,
+                  const Int8Requant& rq, const Int8Output& out, Arena& scratch, Executor& executor) {
   LWIT_RETURN_IF_ERROR(check(M, N, K, W, X, rq, out));
-  if (ldx < N) {
-    return Status::Error(StatusCode::kInvalidArgument, "int8 gemm: ldx %d < N %d", ldx, N);
+  if (ld < ld_min) {
+    return Status::Error(StatusCode::kInvalidArgument, "int8 gemm: %s %d < %d", ld_name, ld, ld_min);
   }
-  const Plain g{X, ldx, K};
+  const Plain g{X, ld, K};
   PackX pack;
-  pack.pack_panel = &pack_plain;
+  pack.pack_panel = packer;
   pack.ctx = &g;
   return run(M, N, K, W, pack, rq, out, scratch, executor);
+}
+
+}  // namespace
+
+Status int8_gemm(int M, int N, int K, const Int8Weights& W, const uint8_t* X, int ldx,
+                 const Int8Requant& rq, const Int8Output& out, Arena& scratch, Executor& executor) {
+  return plain_gemm(&pack_plain, "ldx", N, M, N, K, W, X, ldx, rq, out, scratch, executor);
 }
 
 Status int8_gemm_xt(int M, int N, int K, const Int8Weights& W, const uint8_t* Xt, int ldxt,
                     const Int8Requant& rq, const Int8Output& out, Arena& scratch,
                     Executor& executor) {
-  LWIT_RETURN_IF_ERROR(check(M, N, K, W, Xt, rq, out));
-  if (ldxt < K) {
-    return Status::Error(StatusCode::kInvalidArgument, "int8 gemm: ldxt %d < K %d", ldxt, K);
-  }
-  const Plain g{Xt, ldxt, K};
-  PackX pack;
-  pack.pack_panel = &pack_transposed;
-  pack.ctx = &g;
-  return run(M, N, K, W, pack, rq, out, scratch, executor);
+  return plain_gemm(&pack_transposed, "ldxt", K, M, N, K, W, Xt, ldxt, rq, out, scratch, executor);
 }
 
 Status int8_conv2d(const Conv2dShape& s, const uint8_t* input, const Int8Weights& W,

@@ -6,6 +6,9 @@
 //   plain NEON: the even and odd bytes widened to int16 lanes (x: zero-extended,
 //     w: sign-extended); u8 x s8 fits in int16 exactly (|x w| <= 32640), and sadalp adds
 //     each pair of products into the int32 lane of its column.
+// A body file defines LWIT_INT8_MR (rows of the micro-tile), LWIT_INT8_NV (vectors per
+// column chunk), LWIT_INT8_BODY_NAME (its Int8GemmBody) and LWIT_INT8_BODY_LABEL (its
+// name), then includes this file, which defines the body.
 #pragma once
 
 #include <arm_neon.h>
@@ -14,10 +17,17 @@
 
 #include "kernels/int8/int8_body.h"
 
+#if !defined(LWIT_INT8_MR) || !defined(LWIT_INT8_NV) || !defined(LWIT_INT8_BODY_NAME) || \
+    !defined(LWIT_INT8_BODY_LABEL)
+#error "a body defines LWIT_INT8_MR, LWIT_INT8_NV, LWIT_INT8_BODY_NAME and LWIT_INT8_BODY_LABEL first"
+#endif
+
 namespace lwit {
 namespace int8_detail {
 namespace {
 
+constexpr int kMr = LWIT_INT8_MR;
+constexpr int kNv = LWIT_INT8_NV;
 constexpr int kLanes = 4;
 
 inline int32_t load_w4(const int8_t* p) {
@@ -89,3 +99,11 @@ void micro_tile(int kq, const int8_t* w, long ldw, const uint8_t* panel, int32_t
 }  // namespace lwit
 
 #include "kernels/int8/int8_microkernel.h"
+
+namespace lwit {
+namespace int8_detail {
+
+const Int8GemmBody LWIT_INT8_BODY_NAME = {LWIT_INT8_BODY_LABEL, kMr, &run_panels};
+
+}  // namespace int8_detail
+}  // namespace lwit

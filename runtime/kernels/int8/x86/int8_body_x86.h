@@ -10,6 +10,9 @@
 //   pairs:  no VNNI: the even and odd bytes widened to int16 lanes (x: zero-extended,
 //           w: sign-extended), then two vpmaddwd, whose int16 x int16 products and pair
 //           sums are exact in int32. Never vpmaddubsw, whose int16 sum saturates.
+// A body file defines LWIT_INT8_MR (rows of the micro-tile), LWIT_INT8_NV (vectors per
+// column chunk), LWIT_INT8_BODY_NAME (its Int8GemmBody) and LWIT_INT8_BODY_LABEL (its
+// name), then includes this file, which defines the body.
 #pragma once
 
 #include <immintrin.h>
@@ -18,10 +21,17 @@
 
 #include "kernels/int8/int8_body.h"
 
+#if !defined(LWIT_INT8_MR) || !defined(LWIT_INT8_NV) || !defined(LWIT_INT8_BODY_NAME) || \
+    !defined(LWIT_INT8_BODY_LABEL)
+#error "a body defines LWIT_INT8_MR, LWIT_INT8_NV, LWIT_INT8_BODY_NAME and LWIT_INT8_BODY_LABEL first"
+#endif
+
 namespace lwit {
 namespace int8_detail {
 namespace {
 
+constexpr int kMr = LWIT_INT8_MR;
+constexpr int kNv = LWIT_INT8_NV;
 inline int32_t load_w4(const int8_t* p) {
   int32_t v;
   std::memcpy(&v, p, 4);
@@ -138,3 +148,11 @@ constexpr int32_t kFlip = 0;
 }  // namespace lwit
 
 #include "kernels/int8/int8_microkernel.h"
+
+namespace lwit {
+namespace int8_detail {
+
+const Int8GemmBody LWIT_INT8_BODY_NAME = {LWIT_INT8_BODY_LABEL, kMr, &run_panels};
+
+}  // namespace int8_detail
+}  // namespace lwit
