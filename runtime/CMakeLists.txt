@@ -66,6 +66,7 @@ set_source_files_properties(
 # The Winograd transforms' plain body must round as the vector ones (no FMA contraction).
 set_source_files_properties(kernels/winograd_conv3x3.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
+include(kernels/int8/int8_bodies.cmake)
 add_library(lwit STATIC ${LWIT_RUNTIME_SOURCES} ${LWIT_ISA_OBJECTS})
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/kernels/kernel_table.cpp PROPERTIES
   COMPILE_DEFINITIONS "${LWIT_ISA_DEFINES}")
