@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "../detector/kernel_test_util.h"
+#include "test_harness.h"
 #include "alloc_counter.h"
 #include "int8_test_util.h"
 #include "kernels/reference/int8_gemm.h"
