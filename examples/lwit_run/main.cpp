@@ -16,7 +16,7 @@
 #include "episode.h"
 #include "file_util.h"
 #include "lwit/agent.h"
-#include "mapped_file.h"
+#include "lwit/mapped_model.h"
 #include "run_outputs.h"
 #if LWIT_HAVE_THREAD_POOL
 #include "lwit/thread_pool.h"
@@ -96,20 +96,18 @@ int main(int argc, char** argv) {
   if (parsed >= 0) return parsed;
 
   std::string error;
-  lwit_io::MappedFile model_file;
-  if (!model_file.open(args.model, &error)) return fail(error);
+  lwit::MappedModel model_file;
+  lwit::Status s = model_file.open(args.model.c_str());
+  if (!s.ok()) return fail(status_text(s));
 
   Workspace workspace;
   if (!workspace.data) return fail("cannot allocate the agent workspace");
   std::unique_ptr<lwit::Agent> agent(new lwit::Agent());
-  lwit::Status s = agent->init(model_file.data(), model_file.size(), workspace.data, Workspace::kBytes);
+  s = agent->init(model_file.data(), model_file.size(), workspace.data, Workspace::kBytes);
   if (!s.ok()) return fail(args.model + ": " + status_text(s));
 
   lwit_run::Names names;
-  if (!agent->model().strings("action_names", &names.actions).ok() ||
-      !agent->model().strings("class_names", &names.classes).ok()) {
-    return fail(args.model + ": no action or class names in the metadata");
-  }
+  names.agent = agent.get();
 
   // Read and check the whole episode before running, so that a bad frame is reported
   // before any action is printed. Frames are then loaded again one at a time as they are
@@ -162,8 +160,11 @@ int main(int argc, char** argv) {
       s = agent->step_detections(f.detections.get(), f.has_center_masks ? f.center_masks.data() : nullptr,
                                  executor, &r);
     } else {
-      const uint8_t* views[lwit::kK];
-      for (int k = 0; k < lwit::kK; ++k) views[k] = f.images[k].pixels.data();
+      lwit::Frame views[lwit::kK];
+      for (int k = 0; k < lwit::kK; ++k) {
+        const lwit_io::Image& image = f.images[k];
+        views[k] = lwit::packed_frame(image.pixels.data(), image.width, image.height, lwit::PixelFormat::kRGB8);
+      }
       s = agent->step(views, executor, &r);
     }
     if (!s.ok()) return fail("frames[" + std::to_string(i) + "]: " + status_text(s));
@@ -188,7 +189,7 @@ int main(int argc, char** argv) {
       line += detail;
       if (!mask_png.empty()) line += " mask " + mask_png;
     } else if (r.policy->timesteps[r.policy->timestep_count - 1].mask_det < 0 &&
-               r.action >= 0 && agent->policy().weights().action_kinds[r.action] == lwit::ActionKind::kManip) {
+               r.action >= 0 && agent->action_kind(r.action) == lwit::ActionKind::kManip) {
       line += " (no center-view detection: no object)";
     }
     if (!episode.frames[i].expert_action.empty()) line += " [expert: " + episode.frames[i].expert_action + "]";

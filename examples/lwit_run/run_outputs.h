@@ -12,11 +12,11 @@
 
 namespace lwit_run {
 
-// Names of the model's actions and classes (from its metadata), for output.
+// Names of the model's actions and classes (Agent::action_name / object_name), for output.
 struct Names {
-  lwit::StringList actions, classes, views;
-  std::string action(int i) const { return std::string(actions.str(i), actions.len(i)); }
-  std::string label(int i) const { return std::string(classes.str(i), classes.len(i)); }
+  const lwit::Agent* agent = nullptr;
+  std::string action(int i) const { return agent->action_name(i); }
+  std::string label(int i) const { return agent->object_name(i); }
 };
 
 class RunOutputs {

@@ -9,6 +9,8 @@
 // (agent_plan.h: two lanes of 2.5 views each).
 #include "lwit/agent.h"
 
+#include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <new>
 
@@ -32,10 +34,17 @@ namespace {
 
 constexpr uint32_t kDetectorBit = 1, kPolicyBit = 2;
 
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
 uint8_t* align_ptr(void* p) {
   const std::uintptr_t a = reinterpret_cast<std::uintptr_t>(p);
   return reinterpret_cast<uint8_t*>((a + kAlignment - 1) / kAlignment * kAlignment);
 }
+
+constexpr const char* kViewNames[kK] = {"center", "left", "right", "up", "down"};
 
 // Side views in SPEC order (the serial layout detects them in this order).
 constexpr int kSideViews[] = {kLeft, kRight, kUp, kDown};
@@ -45,7 +54,7 @@ constexpr int kSideViews[] = {kLeft, kRight, kUp, kDown};
 // memory use.
 struct Lanes {
   const DetectorWeights* weights;
-  const uint8_t* const* frames;
+  const Frame* frames;
   ViewDetections* views;
   DetectorContext* center;
   uint8_t* scratch;
@@ -54,6 +63,7 @@ struct Lanes {
   Arena down_arena;  // lane 1's, down's proposals at its start
   Status status[agent_plan::kLanes];
   std::size_t high_water[agent_plan::kLanes];  // the furthest scratch byte each lane touched
+  double view_ms[kK];  // each view's detection time (the center's and down's over both phases)
 };
 
 // An arena over the scratch from `at` to the end of `lane`'s region.
@@ -68,11 +78,18 @@ Status lane_work(Lanes& l, int lane, std::size_t* high_water) {
   };
   const std::size_t own = agent_plan::kLaneAt[lane];
   DetectorContext side;
+  Clock::time_point start = Clock::now();
+  // Adds the time since `start` to view k's and restarts the clock.
+  const auto lap = [&](int k) {
+    l.view_ms[k] += ms_since(start);
+    start = Clock::now();
+  };
   if (l.phase == 1 && lane == 0) {
     Arena arena = lane_arena(l, 0, own);
     for (int k : {kLeft, kRight}) {
       LWIT_RETURN_IF_ERROR(detect(w, l.frames[k], arena, serial_executor(), &l.views[k], &side));
       arena.release(0);
+      lap(k);
     }
     track(own, arena);
     return Status::Ok();
@@ -80,6 +97,7 @@ Status lane_work(Lanes& l, int lane, std::size_t* high_water) {
   if (l.phase == 1) {
     Arena center = lane_arena(l, 1, agent_plan::kCenterAt);
     LWIT_RETURN_IF_ERROR(detect_proposals(w, l.frames[kCenter], center, serial_executor(), &l.center_proposals));
+    lap(kCenter);
     track(agent_plan::kCenterAt, center);
     // Lane 1's next views overwrite everything after C: the kept part must be inside it.
     if (center.used() > agent_plan::kViewRegion) {
@@ -88,20 +106,46 @@ Status lane_work(Lanes& l, int lane, std::size_t* high_water) {
     }
     Arena up = lane_arena(l, 1, own);
     LWIT_RETURN_IF_ERROR(detect(w, l.frames[kUp], up, serial_executor(), &l.views[kUp], &side));
+    lap(kUp);
     track(own, up);
     l.down_arena = lane_arena(l, 1, own);
-    return detect_proposals(w, l.frames[kDown], l.down_arena, serial_executor(), &l.down_proposals);
+    const Status s = detect_proposals(w, l.frames[kDown], l.down_arena, serial_executor(), &l.down_proposals);
+    lap(kDown);
+    return s;
   }
   // Phase 2: the box branches.
   if (lane == 0) {
     Arena arena = lane_arena(l, 0, own);
     const Status s = detect_boxes(w, l.center_proposals, arena, serial_executor(), &l.views[kCenter], l.center);
+    lap(kCenter);
     track(own, arena);
     return s;
   }
   const Status s = detect_boxes(w, l.down_proposals, l.down_arena, serial_executor(), &l.views[kDown], &side);
+  lap(kDown);
   track(own, l.down_arena);
   return s;
+}
+
+// Copies the model's action and class names, each NUL-terminated, into `names`.
+Status bind_names(const ModelFile& model, AgentNames* names) {
+  std::size_t at = 0;
+  const auto copy = [&](const StringList& list, uint32_t count, uint32_t* offsets, const char* what) {
+    for (uint32_t i = 0; i < count; ++i) {
+      const uint32_t len = i < list.count ? list.len(i) : 0;
+      if (at + len + 1 > AgentNames::kBytes) {
+        return Status::Error(StatusCode::kBadModel, "agent: the model's %s take more than %zu bytes", what,
+                             AgentNames::kBytes);
+      }
+      if (len) std::memcpy(names->bytes + at, list.str(i), len);
+      names->bytes[at + len] = '\0';
+      offsets[i] = static_cast<uint32_t>(at);
+      at += len + 1;
+    }
+    return Status::Ok();
+  };
+  LWIT_RETURN_IF_ERROR(copy(model.action_names(), kActions, names->action_at, "action names"));
+  return copy(model.class_names(), kC, names->object_at, "action and class names");
 }
 
 void run_lanes(void* ctx, int64_t begin, int64_t end) {
@@ -141,6 +185,7 @@ Status Agent::init(const void* model, std::size_t model_bytes, void* workspace,
     LWIT_RETURN_IF_ERROR(bind_detector(model_, &state->detector));
   }
   LWIT_RETURN_IF_ERROR(policy_.bind(model_, base + agent_plan::kState, agent_plan::kTables));
+  LWIT_RETURN_IF_ERROR(bind_names(model_, &state->names));
   has_detector_ = (contents & kDetectorBit) != 0;
   concurrent_views_ = workspace_bytes >= kAgentConcurrentWorkspaceBytes;
   state_ = state;
@@ -157,6 +202,14 @@ Status Agent::check_ready(const char* what) const {
 
 Status Agent::begin_episode(const char* goal, const char* const* instructions, int count,
                             Executor& executor, int* unknown_words) {
+  UnknownWords words;
+  LWIT_RETURN_IF_ERROR(begin_episode(goal, instructions, count, executor, &words));
+  if (unknown_words) *unknown_words = words.count;
+  return Status::Ok();
+}
+
+Status Agent::begin_episode(const char* goal, const char* const* instructions, int count,
+                            Executor& executor, UnknownWords* unknown_words) {
   LWIT_RETURN_IF_ERROR(check_ready("begin_episode"));
   const Status s = policy_.begin_episode(goal, instructions, count, scratch_, scratch_bytes_,
                                          executor, unknown_words);
@@ -189,49 +242,98 @@ void Agent::finish(AgentStepResult* out) const {
 }
 
 Status Agent::step(const uint8_t* const* frames, Executor& executor, AgentStepResult* out) {
-  LWIT_RETURN_IF_ERROR(check_ready("step"));
-  if (!has_detector_) {
-    return Status::Error(StatusCode::kInvalidArgument,
-                         "agent: the weight file has no detector: use step_detections()");
-  }
-  if (!frames || !out) return Status::Error(StatusCode::kInvalidArgument, "agent: step: null argument");
-  for (int k = 0; k < kK; ++k) {
-    if (!frames[k]) return Status::Error(StatusCode::kInvalidArgument, "agent: step: frame %d is null", k);
-  }
-  // Policy errors (no episode, episode done) must leave everything untouched: check first.
-  const PolicyEpisodeState& ps = policy_.state();
-  if (!ps.active) return Status::Error(StatusCode::kInvalidArgument, "agent: step before begin_episode");
-  if (ps.done) return Status::Error(StatusCode::kEpisodeDone, "agent: the episode is done");
+  if (!frames) return step(static_cast<const Frame*>(nullptr), executor, out);
+  Frame views[kK];
+  for (int k = 0; k < kK; ++k) views[k] = model_frame(frames[k]);
+  return step(views, executor, out);
+}
 
+Status Agent::check_frames(const Frame* frames, const char* what) const {
+  if (!frames) return Status::Error(StatusCode::kInvalidArgument, "agent: %s: frames is null", what);
+  for (int k = 0; k < kK; ++k) {
+    char name[48];
+    std::snprintf(name, sizeof(name), "agent: %s: frame %d (%s)", what, k, kViewNames[k]);
+    if (!frames[k].data) return Status::Error(StatusCode::kInvalidArgument, "%s is null", name);
+    LWIT_RETURN_IF_ERROR(check_frame(frames[k], name));
+    if (frames[k].width != kW || frames[k].height != kH) {
+      return Status::Error(StatusCode::kInvalidArgument,
+                           "%s is %dx%d: the model takes %dx%d (lwit::convert_frame resizes)", name,
+                           frames[k].width, frames[k].height, kW, kH);
+    }
+  }
+  return Status::Ok();
+}
+
+// Detects the kK views into state_->views, the center's context kept (the views in
+// concurrent lanes, or one after another), and leaves *arena over the scratch after it.
+Status Agent::detect_views(const Frame* frames, Executor& executor, Arena* arena, std::size_t* kept,
+                           std::size_t* lanes_high_water, AgentTimings* timings) {
+  const Clock::time_point start = Clock::now();
   // The scratch's first `kept` bytes hold the center's pyramid once the views are done.
-  std::size_t kept = 0;
-  std::size_t lanes_high_water = 0;
+  *kept = 0;
+  *lanes_high_water = 0;
   if (concurrent_views_ && executor.threads() >= 2) {
     // The two lanes' phases (agent_plan.h). A lane's detections are the same bits as on
     // any executor (detect_proposals + detect_boxes is detect(), deterministic), so this is
     // the serial result.
-    Lanes lanes{&state_->detector, frames, state_->views, &state_->center, scratch_, 1, {}, {}, {}, {}, {}};
+    Lanes lanes{&state_->detector, frames, state_->views, &state_->center, scratch_, 1, {}, {}, {}, {}, {}, {}};
     for (int phase = 1; phase <= 2; ++phase) {
       lanes.phase = phase;
       executor.parallel_for(agent_plan::kLanes, 1, run_lanes, &lanes);
       for (const Status& s : lanes.status) LWIT_RETURN_IF_ERROR(s);
     }
-    for (std::size_t h : lanes.high_water) lanes_high_water = h > lanes_high_water ? h : lanes_high_water;
-    kept = agent_plan::kViewRegion;
+    for (std::size_t h : lanes.high_water) *lanes_high_water = h > *lanes_high_water ? h : *lanes_high_water;
+    for (int k = 0; k < kK; ++k) timings->detector_ms[k] = lanes.view_ms[k];
+    *kept = agent_plan::kViewRegion;
   }
-  Arena arena(scratch_ + kept, scratch_bytes_ - kept);
-  if (kept == 0) {
+  *arena = Arena(scratch_ + *kept, scratch_bytes_ - *kept);
+  if (*kept == 0) {
     // Side views first, each released after use; the center view last, its context kept.
     for (int k : kSideViews) {
+      const Clock::time_point view_start = Clock::now();
       DetectorContext side;
-      const std::size_t mark = arena.mark();
-      LWIT_RETURN_IF_ERROR(detect(state_->detector, frames[k], arena, executor, &state_->views[k], &side));
-      arena.release(mark);
+      const std::size_t mark = arena->mark();
+      LWIT_RETURN_IF_ERROR(lwit::detect(state_->detector, frames[k], *arena, executor, &state_->views[k], &side));
+      arena->release(mark);
+      timings->detector_ms[k] = ms_since(view_start);
     }
-    LWIT_RETURN_IF_ERROR(detect(state_->detector, frames[kCenter], arena, executor, &state_->views[kCenter],
+    const Clock::time_point view_start = Clock::now();
+    LWIT_RETURN_IF_ERROR(lwit::detect(state_->detector, frames[kCenter], *arena, executor, &state_->views[kCenter],
                                 &state_->center));
+    timings->detector_ms[kCenter] = ms_since(view_start);
   }
+  timings->detection_ms = ms_since(start);
+  return Status::Ok();
+}
+
+void Agent::note_scratch_use(std::size_t kept, const Arena& arena, std::size_t lanes_high_water) {
+  const std::size_t scratch_used =
+      kept + arena.high_water() > lanes_high_water ? kept + arena.high_water() : lanes_high_water;
+  const std::size_t used = static_cast<std::size_t>(scratch_ - reinterpret_cast<uint8_t*>(state_)) +
+                           scratch_used + kAlignment;
+  if (used > high_water_) high_water_ = used;
+}
+
+Status Agent::step(const Frame* frames, Executor& executor, AgentStepResult* out) {
+  const Clock::time_point start = Clock::now();
+  LWIT_RETURN_IF_ERROR(check_ready("step"));
+  if (!has_detector_) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "agent: the weight file has no detector: use step_detections()");
+  }
+  if (!out) return Status::Error(StatusCode::kInvalidArgument, "agent: step: null argument");
+  LWIT_RETURN_IF_ERROR(check_frames(frames, "step"));
+  // Policy errors (no episode, episode done) must leave everything untouched: check first.
+  const PolicyEpisodeState& ps = policy_.state();
+  if (!ps.active) return Status::Error(StatusCode::kInvalidArgument, "agent: step before begin_episode");
+  if (ps.done) return Status::Error(StatusCode::kEpisodeDone, "agent: the episode is done");
+
+  AgentTimings timings;
+  Arena arena;
+  std::size_t kept = 0, lanes_high_water = 0;
+  LWIT_RETURN_IF_ERROR(detect_views(frames, executor, &arena, &kept, &lanes_high_water, &timings));
   // The policy's scratch after the kept center context.
+  const Clock::time_point policy_start = Clock::now();
   const std::size_t policy_mark = arena.mark();
   uint8_t* policy_ws = static_cast<uint8_t*>(arena.alloc_bytes(kPolicyWorkspaceBytes));
   if (!policy_ws) {
@@ -239,21 +341,46 @@ Status Agent::step(const uint8_t* const* frames, Executor& executor, AgentStepRe
   }
   LWIT_RETURN_IF_ERROR(run_policy(policy_ws, kPolicyWorkspaceBytes, executor));
   arena.release(policy_mark);
+  timings.policy_ms = ms_since(policy_start);
   finish(out);
   if (out->has_object) {
+    const Clock::time_point mask_start = Clock::now();
     LWIT_RETURN_IF_ERROR(mask_for(state_->detector, state_->center, out->object_det, arena, executor,
                                   nullptr, state_->mask));
     out->has_mask = true;
     out->mask = state_->mask;
+    timings.mask_ms = ms_since(mask_start);
   }
   if (arena.failed()) {
     return Status::Error(StatusCode::kWorkspaceTooSmall, "agent: workspace exhausted");
   }
-  const std::size_t scratch_used =
-      kept + arena.high_water() > lanes_high_water ? kept + arena.high_water() : lanes_high_water;
-  const std::size_t used = static_cast<std::size_t>(scratch_ - reinterpret_cast<uint8_t*>(state_)) +
-                           scratch_used + kAlignment;
-  if (used > high_water_) high_water_ = used;
+  note_scratch_use(kept, arena, lanes_high_water);
+  timings.total_ms = ms_since(start);
+  out->timings = timings;
+  return Status::Ok();
+}
+
+Status Agent::detect(const Frame* frames, Executor& executor, ViewDetections* views, float* center_masks,
+                     AgentTimings* timings) {
+  const Clock::time_point start = Clock::now();
+  LWIT_RETURN_IF_ERROR(check_ready("detect"));
+  if (!has_detector_) return Status::Error(StatusCode::kInvalidArgument, "agent: the weight file has no detector");
+  if (!views) return Status::Error(StatusCode::kInvalidArgument, "agent: detect: views is null");
+  LWIT_RETURN_IF_ERROR(check_frames(frames, "detect"));
+  AgentTimings t;
+  Arena arena;
+  std::size_t kept = 0, lanes_high_water = 0;
+  LWIT_RETURN_IF_ERROR(detect_views(frames, executor, &arena, &kept, &lanes_high_water, &t));
+  if (views != state_->views) std::memcpy(views, state_->views, sizeof(state_->views));
+  if (center_masks && state_->views[kCenter].count > 0) {
+    const Clock::time_point mask_start = Clock::now();
+    LWIT_RETURN_IF_ERROR(all_masks(state_->detector, state_->center, arena, executor, center_masks, nullptr));
+    t.mask_ms = ms_since(mask_start);
+  }
+  if (arena.failed()) return Status::Error(StatusCode::kWorkspaceTooSmall, "agent: workspace exhausted");
+  note_scratch_use(kept, arena, lanes_high_water);
+  t.total_ms = ms_since(start);
+  if (timings) *timings = t;
   return Status::Ok();
 }
 
@@ -270,8 +397,10 @@ Status Agent::step_detections(const ViewDetections* views, const float* center_m
     }
   }
   // Run the policy on a copy in the kept state (the caller's views may be anywhere).
+  const Clock::time_point start = Clock::now();
   if (views != state_->views) std::memcpy(state_->views, views, sizeof(state_->views));
   const Status s = run_policy(scratch_, scratch_bytes_, executor);
+  const double policy_ms = ms_since(start);
   const std::size_t used = static_cast<std::size_t>(scratch_ - reinterpret_cast<uint8_t*>(state_)) +
                            kPolicyWorkspaceBytes + kAlignment;
   if (used > high_water_) high_water_ = used;
@@ -284,7 +413,24 @@ Status Agent::step_detections(const ViewDetections* views, const float* center_m
     out->has_mask = true;
     out->mask = state_->mask;
   }
+  out->timings.policy_ms = policy_ms;
+  out->timings.total_ms = ms_since(start);
   return Status::Ok();
+}
+
+const char* Agent::action_name(int action) const {
+  if (!state_ || action < 0 || action >= kActions) return "";
+  return state_->names.bytes + state_->names.action_at[action];
+}
+
+const char* Agent::object_name(int object) const {
+  if (!state_ || object < 0 || object >= kC) return "";
+  return state_->names.bytes + state_->names.object_at[object];
+}
+
+ActionKind Agent::action_kind(int action) const {
+  if (!state_ || action < 0 || action >= kActions) return ActionKind::kVirtual;
+  return policy_.weights().action_kinds[action];
 }
 
 }  // namespace lwit

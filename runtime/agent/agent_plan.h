@@ -10,6 +10,15 @@
 
 namespace lwit {
 
+// The model's action and class names, NUL-terminated (Agent::action_name / object_name):
+// each name's first byte at action_at / object_at in bytes.
+struct AgentNames {
+  static constexpr std::size_t kBytes = 16384;
+  char bytes[kBytes];
+  uint32_t action_at[kActions];
+  uint32_t object_at[kC];
+};
+
 // Kept in the workspace for the agent's lifetime (carved at init), followed by the
 // policy's tables (kTables).
 struct AgentState {
@@ -18,6 +27,7 @@ struct AgentState {
   ViewDetections views[kK];          // the detections of the current step
   uint8_t mask[kH * kW];             // the selected detection's binary mask
   PolicyStepResult policy;           // the policy timesteps of the current step
+  AgentNames names;
 };
 
 namespace agent_plan {
@@ -31,9 +41,10 @@ constexpr std::size_t kKept = kState + kTables;
 // One step with frames: the four side views are detected and released one at a time; the
 // center view is detected last and its context (image + pyramid) kept while the policy
 // runs and then while its selected detection's mask is made.
+// Agent::detect() makes all the center's masks there instead (kAllMasksArenaBytes).
+constexpr std::size_t kAfterCenter = max2(max2(kPolicyWorkspaceBytes, kMaskForArenaBytes), kAllMasksArenaBytes);
 constexpr std::size_t kStepScratch =
-    max2(kDetectorArenaBytes,
-         kDetectorContextBytes + kAlignment + max2(kPolicyWorkspaceBytes, kMaskForArenaBytes));
+    max2(kDetectorArenaBytes, kDetectorContextBytes + kAlignment + kAfterCenter);
 // + kAlignment: the workspace may start anywhere.
 constexpr std::size_t kRequired = kAlignment + kKept + kStepScratch;
 
@@ -55,8 +66,8 @@ constexpr std::size_t kLaneBytes =
 constexpr std::size_t kCenterAt = 0;
 constexpr std::size_t kLaneAt[kLanes] = {kViewRegion + kLaneBytes, kViewRegion};
 constexpr std::size_t kConcurrentScratch = kViewRegion + kLanes * kLaneBytes;
-static_assert(kConcurrentScratch - kViewRegion >= max2(kPolicyWorkspaceBytes, kMaskForArenaBytes) + kAlignment,
-              "the policy and the mask run after the center's region");
+static_assert(kConcurrentScratch - kViewRegion >= kAfterCenter + kAlignment,
+              "the policy and the masks run after the center's region");
 constexpr std::size_t kConcurrentStepScratch = max2(kConcurrentScratch, kStepScratch);
 constexpr std::size_t kRequiredConcurrent = kAlignment + kKept + kConcurrentStepScratch;
 }  // namespace agent_plan

@@ -106,17 +106,22 @@ Status detect_from_pyramid(const DetectorWeights& weights, const FpnFeatures& py
   return status;
 }
 
-Status detect_proposals(const DetectorWeights& weights, const uint8_t* rgb, Arena& arena, Executor& executor,
+Status detect_proposals(const DetectorWeights& weights, const Frame& frame, Arena& arena, Executor& executor,
                         ViewProposals* out) {
-  if (rgb == nullptr || out == nullptr) {
+  if (frame.data == nullptr || out == nullptr) {
     return Status::Error(StatusCode::kInvalidArgument, "detect: null frame or output");
+  }
+  LWIT_RETURN_IF_ERROR(check_frame(frame, "detect: frame"));
+  if (frame.width != kW || frame.height != kH) {
+    return Status::Error(StatusCode::kInvalidArgument, "detect: frame is %dx%d, the detector takes %dx%d",
+                         frame.width, frame.height, kW, kH);
   }
   const std::size_t start = arena.mark();
   float* image = arena.alloc<float>(kPreprocessedFloats);
   if (image == nullptr) {
     return Status::Error(StatusCode::kWorkspaceTooSmall, "detect: workspace too small for the image");
   }
-  preprocess_frame(rgb, weights.image_mean, weights.image_std, image);
+  preprocess_frame(frame, weights.image_mean, weights.image_std, image);
   FpnFeatures pyramid;
   Proposals* proposals = nullptr;
   Status status = run_trunk(weights.trunk, image, arena, executor, &pyramid);
@@ -143,13 +148,13 @@ Status detect_boxes(const DetectorWeights& weights, const ViewProposals& view, A
   return Status::Ok();
 }
 
-Status detect(const DetectorWeights& weights, const uint8_t* rgb, Arena& arena, Executor& executor,
+Status detect(const DetectorWeights& weights, const Frame& frame, Arena& arena, Executor& executor,
               ViewDetections* out, DetectorContext* context) {
-  if (rgb == nullptr || out == nullptr || context == nullptr) {
+  if (frame.data == nullptr || out == nullptr || context == nullptr) {
     return Status::Error(StatusCode::kInvalidArgument, "detect: null frame, output or context");
   }
   ViewProposals view;
-  LWIT_RETURN_IF_ERROR(detect_proposals(weights, rgb, arena, executor, &view));
+  LWIT_RETURN_IF_ERROR(detect_proposals(weights, frame, arena, executor, &view));
   // The proposals are released after the box branch, leaving the image and the pyramid
   // (the context).
   const Status status = detect_boxes(weights, view, arena, executor, out, context);

@@ -43,6 +43,7 @@
 #include "detector/trunk_plan.h"
 #include "lwit/detections.h"
 #include "lwit/executor.h"
+#include "lwit/frame.h"
 #include "lwit/model_file.h"
 #include "lwit/sizes.h"
 #include "lwit/status.h"
@@ -76,9 +77,15 @@ struct DetectorContext {
   std::size_t arena_mark = 0;  // the arena position before detect(): release to here
 };
 
-// rgb: kH x kW x 3 bytes, row-major. See the memory note above.
-Status detect(const DetectorWeights& weights, const uint8_t* rgb, Arena& arena, Executor& executor,
+// frame: kW x kH in any format and stride (lwit/frame.h; others are refused). See the
+// memory note above.
+Status detect(const DetectorWeights& weights, const Frame& frame, Arena& arena, Executor& executor,
               ViewDetections* out, DetectorContext* context);
+// rgb: kH x kW x 3 bytes, packed RGB8, row-major.
+inline Status detect(const DetectorWeights& weights, const uint8_t* rgb, Arena& arena, Executor& executor,
+                     ViewDetections* out, DetectorContext* context) {
+  return detect(weights, model_frame(rgb), arena, executor, out, context);
+}
 
 // The heads alone over an existing pyramid (detect() after the trunk; used by the tests to
 // feed a reference pyramid). Needs kHeadsArenaBytes free; releases them all. The context's
@@ -100,8 +107,12 @@ struct ViewProposals {
   std::size_t arena_mark = 0;      // the arena position before detect_proposals()
   std::size_t proposals_mark = 0;  // ... before the proposals (after the pyramid)
 };
-Status detect_proposals(const DetectorWeights& weights, const uint8_t* rgb, Arena& arena,
+Status detect_proposals(const DetectorWeights& weights, const Frame& frame, Arena& arena,
                         Executor& executor, ViewProposals* out);
+inline Status detect_proposals(const DetectorWeights& weights, const uint8_t* rgb, Arena& arena,
+                               Executor& executor, ViewProposals* out) {
+  return detect_proposals(weights, model_frame(rgb), arena, executor, out);
+}
 // detect_boxes(): the box branch over view's pyramid and proposals (which must stay
 // allocated while the context is used). Needs kDetectorBoxesArenaBytes free in `arena`
 // (any arena: not necessarily the one that holds the view) and releases them all. The

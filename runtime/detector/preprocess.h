@@ -6,6 +6,7 @@
 
 #include <cstdint>
 
+#include "lwit/frame.h"
 #include "lwit/model_file.h"
 #include "lwit/sizes.h"
 
@@ -16,5 +17,8 @@ constexpr int kPreprocessedFloats = 3 * kPad * kPad;
 // rgb: kH x kW x 3 bytes, row-major, no row padding. out: [3, kPad, kPad] CHW.
 // mean/std: ModelMeta::image_mean / image_std.
 void preprocess_frame(const uint8_t* rgb, const float mean[3], const float std[3], float* out);
+// The same from a kW x kH frame in any format and stride (checked by the caller): each
+// channel is read from its place in the pixel, so every format gives the RGB8 result.
+void preprocess_frame(const Frame& frame, const float mean[3], const float std[3], float* out);
 
 }  // namespace lwit

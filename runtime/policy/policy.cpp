@@ -51,6 +51,15 @@ Status workspace_too_small(const char* what, std::size_t bytes) {
 Status Policy::begin_episode(const char* goal, const char* const* instructions, int count,
                              void* workspace, std::size_t workspace_bytes, Executor& executor,
                              int* unknown_words) {
+  UnknownWords words;
+  LWIT_RETURN_IF_ERROR(begin_episode(goal, instructions, count, workspace, workspace_bytes, executor, &words));
+  if (unknown_words != nullptr) *unknown_words = words.count;
+  return Status::Ok();
+}
+
+Status Policy::begin_episode(const char* goal, const char* const* instructions, int count,
+                             void* workspace, std::size_t workspace_bytes, Executor& executor,
+                             UnknownWords* unknown_words) {
   if (!bound()) return Status::Error(StatusCode::kInvalidArgument, "policy: no weights bound");
   if (workspace == nullptr) return Status::Error(StatusCode::kInvalidArgument, "policy: workspace is null");
   if (count < 1) return Status::Error(StatusCode::kBadInput, "episode has no instructions");
@@ -70,15 +79,15 @@ Status Policy::begin_episode(const char* goal, const char* const* instructions, 
   if (arena.failed()) return workspace_too_small("begin_episode", workspace_bytes);
 
   const VocabSpecials specials = find_vocab_specials(*model_);
-  int unknown = 0;
+  UnknownWords unknown;
   LWIT_RETURN_IF_ERROR(encode_text(*model_, specials, goal, true, "goal", lower, longest_word_, ids,
-                                   &id_count[0], &unknown));
+                                   &id_count[0], -1, &unknown));
   for (int i = 0; i < count; ++i) {
     char what[32];
     std::snprintf(what, sizeof(what), "instruction %d", i);
     LWIT_RETURN_IF_ERROR(encode_text(*model_, specials, instructions[i], false, what, lower,
                                      longest_word_, ids + (i + 1) * kIdsPerText, &id_count[i + 1],
-                                     &unknown));
+                                     i, &unknown));
   }
   const int32_t* sequences[kLMax + 1];
   for (int i = 0; i <= count; ++i) sequences[i] = ids + i * kIdsPerText;

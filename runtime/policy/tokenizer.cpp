@@ -44,7 +44,7 @@ VocabSpecials find_vocab_specials(const ModelFile& model) {
 
 Status encode_text(const ModelFile& model, const VocabSpecials& specials, const char* text,
                    bool is_goal, const char* what, char* lower, uint32_t lower_bytes,
-                   int32_t* ids, int* id_count, int* unknown) {
+                   int32_t* ids, int* id_count, int32_t text_index, UnknownWords* unknown) {
   if (text == nullptr) return Status::Error(StatusCode::kInvalidArgument, "%s is a null pointer", what);
   TokenSpan spans[kTMax];
   const int tokens = tokenize(text, spans, kTMax);
@@ -52,7 +52,8 @@ Status encode_text(const ModelFile& model, const VocabSpecials& specials, const 
   if (tokens > kTMax) {
     return Status::Error(StatusCode::kBadInput, "%s has %d tokens, at most %d", what, tokens, kTMax);
   }
-  int n = 0, found = 0, unknown_here = 0;
+  int n = 0, found = 0;
+  UnknownWords here = *unknown;  // committed on success only
   for (int k = 0; k < tokens; ++k) {
     const TokenSpan sp = spans[k];
     int32_t id = -1;
@@ -67,7 +68,13 @@ Status encode_text(const ModelFile& model, const VocabSpecials& specials, const 
       ++found;
       ids[n++] = id;
     } else {
-      ++unknown_here;
+      if (here.count < kMaxUnknownWords) {
+        UnknownWord& w = here.words[here.count];
+        w.text = text_index;
+        w.offset = sp.offset;
+        w.length = sp.length;
+      }
+      ++here.count;
       if (specials.unk >= 0) ids[n++] = specials.unk;
     }
   }
@@ -77,7 +84,7 @@ Status encode_text(const ModelFile& model, const VocabSpecials& specials, const 
   }
   if (is_goal && specials.goal >= 0) ids[n++] = specials.goal;
   *id_count = n;
-  *unknown += unknown_here;
+  *unknown = here;
   return Status::Ok();
 }
 

@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include "lwit/model_file.h"
+#include "lwit/policy.h"
 #include "lwit/status.h"
 
 namespace lwit {
@@ -35,8 +36,10 @@ VocabSpecials find_vocab_specials(const ModelFile& model);
 // Encodes text into ids (capacity kTMax + 1). lower: scratch of lower_bytes bytes (the
 // longest vocabulary word; longer tokens cannot match). what names the text in errors
 // ("goal", "instruction 3"). Errors: empty, more than kTMax tokens, no word in vocabulary.
+// Each unknown token is added to *unknown (count, and its span while there is room) with
+// text_index (-1 goal, i instruction i).
 Status encode_text(const ModelFile& model, const VocabSpecials& specials, const char* text,
                    bool is_goal, const char* what, char* lower, uint32_t lower_bytes,
-                   int32_t* ids, int* id_count, int* unknown);
+                   int32_t* ids, int* id_count, int32_t text_index, UnknownWords* unknown);
 
 }  // namespace lwit

@@ -61,9 +61,10 @@ TEST_CASE("encodings match the Python reference for both vocabularies") {
       const char* suffix = v == 0 ? "" : "_nounk";
       char lower[64];
       int32_t ids[lwit::kTMax + 1];
-      int count = 0, unknown = 0;
+      int count = 0;
+      lwit::UnknownWords unknown;
       const lwit::Status st = lwit::encode_text(model, v == 0 ? sp1 : sp2, text.c_str(), goal, "text",
-                                                lower, sizeof(lower), ids, &count, &unknown);
+                                                lower, sizeof(lower), ids, &count, 3, &unknown);
       const lwit_io::JsonValue* want = c.find(std::string("ids") + suffix);
       CAPTURE(suffix);
       if (want->type == lwit_io::JsonValue::Type::kNull) {
@@ -76,7 +77,16 @@ TEST_CASE("encodings match the Python reference for both vocabularies") {
       std::vector<int> got(ids, ids + count), expected;
       for (const auto& id : want->array) expected.push_back(static_cast<int>(id.number));
       CHECK(got == expected);
-      CHECK(unknown == static_cast<int>(c.find(std::string("unknown") + suffix)->number));
+      CHECK(unknown.count == static_cast<int>(c.find(std::string("unknown") + suffix)->number));
+      // Each listed word is a span of the text that is not in the vocabulary.
+      for (int i = 0; i < unknown.listed(); ++i) {
+        const lwit::UnknownWord& w = unknown.words[i];
+        CHECK(w.text == 3);
+        REQUIRE(w.offset + w.length <= text.size());
+        std::string word = text.substr(w.offset, w.length);
+        for (char& ch : word) ch = (ch >= 'A' && ch <= 'Z') ? static_cast<char>(ch - 'A' + 'a') : ch;
+        CHECK(model.vocab_index(word.c_str(), w.length) < 0);
+      }
     }
   }
 }

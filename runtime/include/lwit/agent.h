@@ -1,6 +1,7 @@
 // The LWIT agent: the whole data path of one robot step in one call.
 //
-//   K frames (300x300 RGB8) -> detector per view -> object features -> policy
+//   K frames (300x300; RGB8, BGR8, RGBA8 or BGRA8, any row stride: lwit/frame.h)
+//   -> detector per view -> object features -> policy
 //   (COMPLETE loop included) -> one robot action, and for a manipulation the selected
 //   center-view object: its class, score, box and binary mask.
 //
@@ -9,7 +10,8 @@
 //   agent.init(model_bytes, model_size, workspace, sizeof(workspace));   // model used in place
 //   agent.begin_episode(goal, instructions, count, executor);
 //   lwit::AgentStepResult r;
-//   while (agent.step(frames /* kK pointers */, executor, &r).ok() && !r.done) { ... }
+//   lwit::Frame frames[lwit::kK];   // lwit::convert_frame() makes them from other cameras
+//   while (agent.step(frames, executor, &r).ok() && !r.done) { ... }
 //
 // Never allocates, never throws, never creates threads (they come from the caller's
 // Executor; results are bit-identical for any thread count). The model buffer and the
@@ -24,6 +26,7 @@
 
 #include "lwit/detections.h"
 #include "lwit/executor.h"
+#include "lwit/frame.h"
 #include "lwit/model_file.h"
 #include "lwit/policy.h"
 #include "lwit/sizes.h"
@@ -51,6 +54,17 @@ constexpr std::size_t kAgentWorkspaceBytes = 56u << 20;  // 56 MiB
 // at a time. Two lanes whatever the thread count (a third thread helps the policy only).
 constexpr std::size_t kAgentConcurrentWorkspaceBytes = 116u << 20;  // 116 MiB
 
+// Wall-clock time of the stages of one call, in milliseconds (steady clock; no allocation).
+// With concurrent views (concurrent_views(), 2+ threads) the views run in two lanes at once,
+// so the per-view times overlap and add up to more than detection_ms.
+struct AgentTimings {
+  double detector_ms[kK] = {0, 0, 0, 0, 0};  // each view's detector (SPEC view order); 0 when not run
+  double detection_ms = 0;  // all views, start to end
+  double policy_ms = 0;     // the policy timesteps of the step (COMPLETE loop included)
+  double mask_ms = 0;       // the selected detection's mask, or detect()'s center masks; 0 when not run
+  double total_ms = 0;      // the whole call
+};
+
 struct AgentStepResult {
   bool done = false;          // the episode finished in this step: no robot action
   int32_t action = -1;        // robot action 0..kNA-1 (model's meta.action_names), -1 if done
@@ -67,9 +81,14 @@ struct AgentStepResult {
   const uint8_t* mask = nullptr;
   const ViewDetections* views = nullptr;     // kK views (SPEC order) the policy saw
   const PolicyStepResult* policy = nullptr;  // every policy timestep of this step
+  AgentTimings timings;
 };
 
+// Bytes of detect()'s center_masks: kN masks of kH x kW floats.
+constexpr std::size_t kDetectMasksBytes = std::size_t(kN) * kH * kW * sizeof(float);
+
 struct AgentState;  // the agent's kept state, inside the workspace (runtime/agent/)
+class Arena;
 
 // An Agent object holds the policy's episode state (about 100 KB, sizeof(lwit::Agent):
 // better static or on the application's heap than on a small stack) and pointers into the
@@ -89,12 +108,24 @@ class Agent {
               std::size_t workspace_bytes, const OpenOptions& options = OpenOptions());
 
   // Starts an episode (SPEC section 5 language rules). On error the previous episode
-  // state is untouched. unknown_words (optional): tokens not in the vocabulary.
+  // state is untouched. unknown_words (optional): how many tokens are not in the
+  // vocabulary; the UnknownWords overload also says which (spans into goal and
+  // instructions, lwit/policy.h).
   Status begin_episode(const char* goal, const char* const* instructions, int count,
                        Executor& executor, int* unknown_words = nullptr);
+  Status begin_episode(const char* goal, const char* const* instructions, int count,
+                       Executor& executor, UnknownWords* unknown_words);
 
-  // One robot step from kK frames (frames[k]: kH x kW x 3 bytes, RGB, row-major), SPEC
-  // view order. Needs a weight file with a detector.
+  // One robot step from kK frames (frames[0..kK), SPEC view order: center, left, right, up,
+  // down), each kW x kH (300x300) in any PixelFormat and row stride (lwit/frame.h;
+  // convert_frame() makes them from other camera frames). Another size, a bad stride or
+  // format, or a null pointer is refused (kInvalidArgument) before anything changes. The
+  // four formats give bit-identical results for the same pixels. Needs a weight file with
+  // a detector.
+  Status step(const Frame* frames, Executor& executor, AgentStepResult* out);
+  // The same for kK bare pointers, each to kH x kW x 3 bytes of packed RGB8 (row-major, no
+  // row padding): the pointer says nothing about the layout, so BGR or another size cannot
+  // be detected here. Prefer the Frame overload.
   Status step(const uint8_t* const* frames, Executor& executor, AgentStepResult* out);
 
   // One robot step from the caller's detections (views[0..kK), SPEC view order; the
@@ -102,6 +133,27 @@ class Agent {
   // probabilities; without them a manipulation returns the detection and no mask.
   Status step_detections(const ViewDetections* views, const float* center_masks,
                          Executor& executor, AgentStepResult* out);
+
+  // Detection only (no policy, no episode needed): the kK frames' detections into
+  // views[0..kK) (caller memory, SPEC view order), the same bits as step() would give, and,
+  // when center_masks is not null, every center detection's mask probabilities into
+  // center_masks[views[kCenter].count][kH * kW] (caller memory of kDetectMasksBytes; the
+  // batched mask head: within torchvision's agreement of step()'s mask, not always its last
+  // bit). step_detections(views, center_masks, ...) then runs the policy on them, so a
+  // controller can detect at a lower rate than it steps. timings (optional): detector_ms,
+  // detection_ms, mask_ms, total_ms. Frames are checked as in step(). It reuses the
+  // workspace, so the previous step's AgentStepResult is no longer valid.
+  Status detect(const Frame* frames, Executor& executor, ViewDetections* views,
+                float* center_masks = nullptr, AgentTimings* timings = nullptr);
+
+  // Names from the weight file's metadata, NUL-terminated (copied into the workspace at
+  // init): action_name(0..kActions) (kComplete = "COMPLETE"-like virtual action), and
+  // object_name(0..kC) (the detector classes, which are also the instruction decoder's
+  // objects: 0 is background / None). "" for an index out of range or before init.
+  const char* action_name(int action) const;
+  const char* object_name(int object) const;
+  // The kind of action 0..kActions (meta.action_kinds): kManip actions select an object.
+  ActionKind action_kind(int action) const;
 
   bool initialised() const { return state_ != nullptr; }
   bool has_detector() const { return has_detector_; }
@@ -114,6 +166,10 @@ class Agent {
 
  private:
   Status check_ready(const char* what) const;
+  Status check_frames(const Frame* frames, const char* what) const;
+  Status detect_views(const Frame* frames, Executor& executor, Arena* arena, std::size_t* kept,
+                      std::size_t* lanes_high_water, AgentTimings* timings);
+  void note_scratch_use(std::size_t kept, const Arena& arena, std::size_t lanes_high_water);
   Status run_policy(uint8_t* scratch, std::size_t scratch_bytes, Executor& executor);
   void finish(AgentStepResult* out) const;
 

@@ -35,6 +35,21 @@ namespace lwit {
 // compile time that every buffer they carve fits; the tests run with exactly this size).
 constexpr std::size_t kPolicyWorkspaceBytes = 2048 * 1024;
 
+// Which words of an episode's text are not in the vocabulary (SPEC section 5): spans into
+// the caller's goal and instruction strings, nothing copied. count is every unknown token;
+// the first kMaxUnknownWords of them (goal first, then instructions in order) are listed.
+constexpr int kMaxUnknownWords = 64;
+struct UnknownWord {
+  int32_t text = -1;    // -1: the goal; i >= 0: instructions[i]
+  uint32_t offset = 0;  // first byte of the word in that text
+  uint32_t length = 0;  // its bytes (printf("%.*s", (int)length, text + offset))
+};
+struct UnknownWords {
+  int32_t count = 0;
+  UnknownWord words[kMaxUnknownWords];
+  int32_t listed() const { return count < kMaxUnknownWords ? count : kMaxUnknownWords; }
+};
+
 // The action kinds of the weight file's meta.action_kinds.
 enum class ActionKind : uint8_t { kNav = 0, kManip = 1, kVirtual = 2 };
 
@@ -149,10 +164,14 @@ class Policy {
 
   // Tokenises and encodes goal and instructions[0..count) (NUL-terminated UTF-8) and starts
   // an episode. unknown_words (optional) receives how many tokens were not in the
-  // vocabulary. On any error the previous episode state is untouched.
+  // vocabulary; the UnknownWords overload also which (written on success only). On any
+  // error the previous episode state is untouched.
   Status begin_episode(const char* goal, const char* const* instructions, int count,
                        void* workspace, std::size_t workspace_bytes, Executor& executor,
                        int* unknown_words = nullptr);
+  Status begin_episode(const char* goal, const char* const* instructions, int count,
+                       void* workspace, std::size_t workspace_bytes, Executor& executor,
+                       UnknownWords* unknown_words);
 
   // Runs policy timesteps on the K views' detections (views[0..kK), in SPEC view order)
   // until a robot action is predicted or the episode is done. Errors (no episode, episode

@@ -1,0 +1,62 @@
+// MappedModel (lwit/mapped_model.h): mmap of a weight file, POSIX only.
+#include "lwit/mapped_model.h"
+
+#include <cerrno>
+#include <cstring>
+
+#if defined(__unix__) || defined(__APPLE__)
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#define LWIT_HAVE_MMAP 1
+#endif
+
+namespace lwit {
+
+MappedModel::~MappedModel() { close(); }
+
+void MappedModel::unmap(const void* data, std::size_t size) {
+#if LWIT_HAVE_MMAP
+  if (data) munmap(const_cast<void*>(data), size);
+#else
+  (void)data;
+  (void)size;
+#endif
+}
+
+void MappedModel::close() {
+  unmap(data_, size_);
+  data_ = nullptr;
+  size_ = 0;
+}
+
+Status MappedModel::open(const char* path) {
+  close();
+  if (!path || !*path) return Status::Error(StatusCode::kInvalidArgument, "model path is null or empty");
+#if LWIT_HAVE_MMAP
+  const int fd = ::open(path, O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return Status::Error(StatusCode::kInvalidArgument, "%s: cannot open: %s", path, std::strerror(errno));
+  struct stat st;
+  if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    return Status::Error(StatusCode::kInvalidArgument, "%s: not a regular file", path);
+  }
+  if (st.st_size == 0) {
+    ::close(fd);
+    return Status::Error(StatusCode::kBadModel, "%s: the file is empty", path);
+  }
+  void* p = mmap(nullptr, static_cast<std::size_t>(st.st_size), PROT_READ, MAP_PRIVATE, fd, 0);
+  const int err = errno;
+  ::close(fd);  // the mapping stays valid without the descriptor
+  if (p == MAP_FAILED) return Status::Error(StatusCode::kInvalidArgument, "%s: cannot map: %s", path, std::strerror(err));
+  data_ = p;
+  size_ = static_cast<std::size_t>(st.st_size);
+  return Status::Ok();
+#else
+  return Status::Error(StatusCode::kInvalidArgument,
+                       "%s: MappedModel needs mmap (POSIX): map or read the file into 64-byte aligned memory", path);
+#endif
+}
+
+}  // namespace lwit
