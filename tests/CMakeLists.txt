@@ -45,7 +45,7 @@ function(lwit_add_pytest name script)
     ENVIRONMENT "PYTHONPATH=${LWIT_CONVERTERS_DIR};LWIT_FIXTURES_DIR=${LWIT_FIXTURES_DIR};LWIT_BUILD_DIR=${CMAKE_BINARY_DIR}")
 endfunction()
 
-foreach(area weights threads converter detector policy agent frames memory)
+foreach(area weights threads converter detector policy agent frames api memory)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()
