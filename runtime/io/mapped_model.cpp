@@ -44,7 +44,7 @@ Status MappedModel::open(const char* path) {
   }
   if (st.st_size == 0) {
     ::close(fd);
-    return Status::Error(StatusCode::kBadModel, "%s: the file is empty", path);
+    return Status::Error(StatusCode::kBadModel, "%s: file is empty", path);
   }
   void* p = mmap(nullptr, static_cast<std::size_t>(st.st_size), PROT_READ, MAP_PRIVATE, fd, 0);
   const int err = errno;

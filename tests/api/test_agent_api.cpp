@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "agent_fixture.h"
 #include "alloc_counter.h"
 #include "episode.h"
 #include "lwit/agent.h"
@@ -18,38 +19,16 @@
 
 namespace {
 
-const std::string kModel = std::string(LWIT_FIXTURES_DIR) + "/model/model.lwt";
-
-struct Workspace {
-  void* data = std::aligned_alloc(lwit::kAlignment, lwit::kAgentConcurrentWorkspaceBytes);
-  ~Workspace() { std::free(data); }
-};
+const std::string kModel = lwit_test::model_ref_path();
+using Workspace = lwit_test::AlignedWorkspace;
 
 bool has(const lwit::Status& s, const std::string& text) { return std::string(s.message).find(text) != std::string::npos; }
 
-struct Fixture {
-  lwit::MappedModel model;
-  Workspace ws;
-  std::unique_ptr<lwit::Agent> agent{new lwit::Agent()};
-  lwit_io::Episode episode;
-  lwit_io::FrameData frame;
-  std::vector<const char*> instructions;
+// The fixture with frame 0's views as packed RGB8 Frames.
+struct Fixture : lwit_test::AgentFixture {
   lwit::Frame views[lwit::kK];
   Fixture() {
-    lwit::Status s = model.open(kModel.c_str());
-    REQUIRE_MESSAGE(s.ok(), s.message);
-    s = agent->init(model.data(), model.size(), ws.data, lwit::kAgentConcurrentWorkspaceBytes);
-    REQUIRE_MESSAGE(s.ok(), s.message);
-    std::string error;
-    REQUIRE_MESSAGE(lwit_io::read_episode(std::string(LWIT_SOURCE_DIR) + "/examples/episodes/heat_potato", &episode, &error), error);
-    REQUIRE_MESSAGE(lwit_io::load_frame(episode, 0, &frame, &error), error);
-    for (const std::string& t : episode.instructions) instructions.push_back(t.c_str());
     for (int k = 0; k < lwit::kK; ++k) views[k] = lwit::model_frame(frame.images[k].pixels.data());
-  }
-  void begin(lwit::Executor& ex) {
-    const lwit::Status s = agent->begin_episode(episode.goal.c_str(), instructions.data(),
-                                                static_cast<int>(instructions.size()), ex);
-    REQUIRE_MESSAGE(s.ok(), s.message);
   }
 };
 
@@ -69,7 +48,7 @@ TEST_CASE("MappedModel: clear errors naming the path; the alignment rule for cal
   std::fclose(f);
   s = m.open(empty.c_str());
   CHECK(s.code == lwit::StatusCode::kBadModel);
-  CHECK_MESSAGE(has(s, "the file is empty"), s.message);
+  CHECK_MESSAGE(has(s, ": file is empty"), s.message);
   std::remove(empty.c_str());
   CHECK(m.open(nullptr).code == lwit::StatusCode::kInvalidArgument);
 
@@ -84,7 +63,7 @@ TEST_CASE("MappedModel: clear errors naming the path; the alignment rule for cal
   Workspace ws;
   std::unique_ptr<lwit::Agent> agent(new lwit::Agent());
   s = agent->init(odd, m.size(), ws.data, lwit::kAgentWorkspaceBytes);
-  CHECK(s.code == lwit::StatusCode::kBadModel);
+  CHECK(s.code == lwit::StatusCode::kInvalidArgument);
   CHECK_MESSAGE(has(s, "not 64-byte aligned"), s.message);
   m.close();
   CHECK(!m.is_open());
@@ -207,6 +186,7 @@ TEST_CASE("timings, and detect() + step_detections() give step()'s detections an
   lwit::Frame bad[lwit::kK];
   std::memcpy(bad, fx.views, sizeof(bad));
   bad[3].width = 320;
+  bad[3].stride = 320 * 3;
   std::vector<lwit::ViewDetections> views(lwit::kK);
   CHECK(has(fx.agent->detect(bad, lwit::serial_executor(), views.data()), "frame 3 (up) is 320x300"));
 }

@@ -77,6 +77,15 @@ def main():
         bad = (got != want) & ~(near_tie & (np.abs(got - ref) <= 0.5 + 1e-6))
         ties += int(near_tie.sum())
         label = f"{w}x{h} {NAMES[fmt]} pad {pad} crop {crop} -> {ow}x{oh}"
+        cw, ch = (crop[2], crop[3]) if crop else (w, h)
+        if ow >= cw and oh >= ch:
+            # Enlarging: the documented plain bilinear (torch's antialias=False) is the same filter.
+            x, y = (crop[0], crop[1]) if crop else (0, 0)
+            t = torch.from_numpy(rgb[y:y + ch, x:x + cw, :].astype(np.float64)).permute(2, 0, 1).unsqueeze(0)
+            plain = F.interpolate(t, size=(oh, ow), mode="bilinear", align_corners=False)[0].permute(1, 2, 0).numpy()
+            if np.abs(plain - ref).max() > 1e-9:
+                print(f"FAIL {label}: antialias=True and plain bilinear differ by {np.abs(plain - ref).max()}")
+                return 1
         if bad.any():
             i = tuple(np.argwhere(bad)[0])
             print(f"FAIL {label}: {int(bad.sum())} bytes differ, first at {i}: got {got[i]}, torch {ref[i]!r}")

@@ -11,19 +11,14 @@
 #include <string>
 #include <vector>
 
+#include "agent_fixture.h"
 #include "agent_result_bytes.h"
 #include "alloc_counter.h"
 #include "episode.h"
 #include "lwit/agent.h"
 #include "lwit/thread_pool.h"
-#include "mapped_file.h"
 
 namespace {
-
-struct Workspace {
-  void* data = std::aligned_alloc(lwit::kAlignment, lwit::kAgentConcurrentWorkspaceBytes);
-  ~Workspace() { std::free(data); }
-};
 
 // The frame's kK views in `format`, `pad` bytes after each row.
 struct Converted {
@@ -50,29 +45,7 @@ void convert(const lwit_io::FrameData& f, lwit::PixelFormat format, std::size_t 
   }
 }
 
-struct Fixture {
-  lwit_io::MappedFile file;
-  Workspace ws;
-  std::unique_ptr<lwit::Agent> agent{new lwit::Agent()};
-  lwit_io::Episode episode;
-  lwit_io::FrameData frame;
-  std::vector<const char*> instructions;
-  Fixture() {
-    std::string error;
-    REQUIRE_MESSAGE(file.open(std::string(LWIT_FIXTURES_DIR) + "/model/model.lwt", &error), error);
-    const lwit::Status s = agent->init(file.data(), file.size(), ws.data, lwit::kAgentConcurrentWorkspaceBytes);
-    REQUIRE_MESSAGE(s.ok(), s.message);
-    const std::string dir = std::string(LWIT_SOURCE_DIR) + "/examples/episodes/heat_potato";
-    REQUIRE_MESSAGE(lwit_io::read_episode(dir, &episode, &error), error);
-    REQUIRE_MESSAGE(lwit_io::load_frame(episode, 0, &frame, &error), error);
-    for (const std::string& t : episode.instructions) instructions.push_back(t.c_str());
-  }
-  void begin(lwit::Executor& ex) {
-    const lwit::Status s = agent->begin_episode(episode.goal.c_str(), instructions.data(),
-                                                static_cast<int>(instructions.size()), ex);
-    REQUIRE_MESSAGE(s.ok(), s.message);
-  }
-};
+using Fixture = lwit_test::AgentFixture;
 
 }  // namespace
 

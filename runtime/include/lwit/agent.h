@@ -6,19 +6,23 @@
 //   center-view object: its class, score, box and binary mask.
 //
 //   static uint8_t workspace[lwit::kAgentWorkspaceBytes];   // or any caller memory
+//   lwit::MappedModel model;                                // lwit/mapped_model.h
+//   model.open("model.lwt");
 //   lwit::Agent agent;
-//   agent.init(model_bytes, model_size, workspace, sizeof(workspace));   // model used in place
+//   agent.init(model.data(), model.size(), workspace, sizeof(workspace));   // used in place
 //   agent.begin_episode(goal, instructions, count, executor);
 //   lwit::AgentStepResult r;
 //   lwit::Frame frames[lwit::kK];   // lwit::convert_frame() makes them from other cameras
-//   while (agent.step(frames, executor, &r).ok() && !r.done) { ... }
+//   while (agent.step(frames, executor, &r).ok() && !r.done) {
+//     printf("%s\n", agent.action_name(r.action));   // r.timings: per-stage milliseconds
+//   }
 //
 // Never allocates, never throws, never creates threads (they come from the caller's
 // Executor; results are bit-identical for any thread count). The model buffer and the
 // workspace belong to the caller and must stay alive and unchanged while the agent is used;
 // the agent keeps pointers into both. The workspace holds the step's outputs (detections,
 // mask, policy records: AgentStepResult points at them, valid until the next step,
-// begin_episode or init) and all scratch memory of the detector and the policy.
+// detect, begin_episode or init) and all scratch memory of the detector and the policy.
 #pragma once
 
 #include <cstddef>
@@ -27,6 +31,7 @@
 #include "lwit/detections.h"
 #include "lwit/executor.h"
 #include "lwit/frame.h"
+#include "lwit/mapped_model.h"
 #include "lwit/model_file.h"
 #include "lwit/policy.h"
 #include "lwit/sizes.h"
@@ -147,9 +152,9 @@ class Agent {
                 float* center_masks = nullptr, AgentTimings* timings = nullptr);
 
   // Names from the weight file's metadata, NUL-terminated (copied into the workspace at
-  // init): action_name(0..kActions) (kComplete = "COMPLETE"-like virtual action), and
-  // object_name(0..kC) (the detector classes, which are also the instruction decoder's
-  // objects: 0 is background / None). "" for an index out of range or before init.
+  // init): action_name(a) for a in [0, kActions) (kComplete is the virtual COMPLETE), and
+  // object_name(o) for o in [0, kC) (the detector classes, which are also the instruction
+  // decoder's objects: 0 is background / None). "" for an index out of range or before init.
   const char* action_name(int action) const;
   const char* object_name(int object) const;
   // The kind of action 0..kActions (meta.action_kinds): kManip actions select an object.
