@@ -9,6 +9,8 @@
 // two lanes of 2.5 views each). agent_plan.h's tables place every call's arena.
 #include "lwit/agent.h"
 
+#include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <new>
 
@@ -32,10 +34,17 @@ namespace {
 
 constexpr uint32_t kDetectorBit = 1, kPolicyBit = 2;
 
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
 uint8_t* align_ptr(void* p) {
   const std::uintptr_t a = reinterpret_cast<std::uintptr_t>(p);
   return reinterpret_cast<uint8_t*>((a + kAlignment - 1) / kAlignment * kAlignment);
 }
+
+constexpr const char* kViewNames[kK] = {"center", "left", "right", "up", "down"};
 
 // Side views in SPEC order (the serial layout detects them in this order).
 constexpr int kSideViews[] = {kLeft, kRight, kUp, kDown};
@@ -63,7 +72,7 @@ Status check_kept(const Arena& arena, const agent_plan::Use& kept, const char* v
 // phase 2 continues from (the center's and down's proposals), each lane's memory use.
 struct Lanes {
   const DetectorWeights* weights;
-  const uint8_t* const* frames;
+  const Frame* frames;
   ViewDetections* views;
   DetectorContext* center;
   uint8_t* scratch;
@@ -71,30 +80,42 @@ struct Lanes {
   ViewProposals center_proposals, down_proposals;
   Status status[concurrent::kLanes];
   std::size_t high_water[concurrent::kLanes];  // the furthest scratch byte each lane touched
+  double view_ms[kK];  // each view's detection time (the center's and down's over both phases)
 };
+
+// Adds the time since *start to view k's and restarts the clock.
+void lap(Lanes& l, int k, Clock::time_point* start) {
+  l.view_ms[k] += ms_since(*start);
+  *start = Clock::now();
+}
 
 Status lane_phase1(Lanes& l, int lane, std::size_t* high_water) {
   const DetectorWeights& w = *l.weights;
   const agent_plan::Use* use = concurrent::kUse;
   DetectorContext side;
+  Clock::time_point start = Clock::now();
   if (lane == 0) {
     Arena arena = use_arena(l.scratch, use[concurrent::kLeftRight]);
     for (int k : {kLeft, kRight}) {
       LWIT_RETURN_IF_ERROR(detect(w, l.frames[k], arena, serial_executor(), &l.views[k], &side));
       arena.release(0);
+      lap(l, k, &start);
     }
     track(use[concurrent::kLeftRight], arena, high_water);
     return Status::Ok();
   }
   Arena center = use_arena(l.scratch, use[concurrent::kCenterProposals]);
   LWIT_RETURN_IF_ERROR(detect_proposals(w, l.frames[kCenter], center, serial_executor(), &l.center_proposals));
+  lap(l, kCenter, &start);
   track(use[concurrent::kCenterProposals], center, high_water);
   LWIT_RETURN_IF_ERROR(check_kept(center, use[concurrent::kCenterKept], "center"));
   Arena up = use_arena(l.scratch, use[concurrent::kUp]);
   LWIT_RETURN_IF_ERROR(detect(w, l.frames[kUp], up, serial_executor(), &l.views[kUp], &side));
+  lap(l, kUp, &start);
   track(use[concurrent::kUp], up, high_water);
   Arena down = use_arena(l.scratch, use[concurrent::kDownProposals]);
   LWIT_RETURN_IF_ERROR(detect_proposals(w, l.frames[kDown], down, serial_executor(), &l.down_proposals));
+  lap(l, kDown, &start);
   track(use[concurrent::kDownProposals], down, high_water);
   return check_kept(down, use[concurrent::kDownKept], "down");
 }
@@ -103,11 +124,34 @@ Status lane_phase2(Lanes& l, int lane, std::size_t* high_water) {
   const agent_plan::Use& use = concurrent::kUse[lane == 0 ? concurrent::kCenterBoxes : concurrent::kDownBoxes];
   Arena arena = use_arena(l.scratch, use);
   DetectorContext side;
+  Clock::time_point start = Clock::now();
   const Status s = lane == 0
                        ? detect_boxes(*l.weights, l.center_proposals, arena, serial_executor(), &l.views[kCenter], l.center)
                        : detect_boxes(*l.weights, l.down_proposals, arena, serial_executor(), &l.views[kDown], &side);
+  lap(l, lane == 0 ? kCenter : kDown, &start);
   track(use, arena, high_water);
   return s;
+}
+
+// Copies the model's action and class names, each NUL-terminated, into `names`.
+Status bind_names(const ModelFile& model, AgentNames* names) {
+  std::size_t at = 0;
+  const auto copy = [&](const StringList& list, uint32_t count, uint32_t* offsets, const char* what) {
+    for (uint32_t i = 0; i < count; ++i) {
+      const uint32_t len = i < list.count ? list.len(i) : 0;
+      if (at + len + 1 > AgentNames::kBytes) {
+        return Status::Error(StatusCode::kBadModel, "agent: the model's %s take more than %zu bytes", what,
+                             AgentNames::kBytes);
+      }
+      if (len) std::memcpy(names->bytes + at, list.str(i), len);
+      names->bytes[at + len] = '\0';
+      offsets[i] = static_cast<uint32_t>(at);
+      at += len + 1;
+    }
+    return Status::Ok();
+  };
+  LWIT_RETURN_IF_ERROR(copy(model.action_names(), kActions, names->action_at, "action names"));
+  return copy(model.class_names(), kC, names->object_at, "action and class names");
 }
 
 void run_lanes(void* ctx, int64_t begin, int64_t end) {
@@ -147,6 +191,7 @@ Status Agent::init(const void* model, std::size_t model_bytes, void* workspace,
     LWIT_RETURN_IF_ERROR(bind_detector(model_, &state->detector));
   }
   LWIT_RETURN_IF_ERROR(policy_.bind(model_, base + agent_plan::kState, agent_plan::kTables));
+  LWIT_RETURN_IF_ERROR(bind_names(model_, &state->names));
   has_detector_ = (contents & kDetectorBit) != 0;
   concurrent_views_ = workspace_bytes >= kAgentConcurrentWorkspaceBytes;
   state_ = state;
@@ -162,6 +207,14 @@ Status Agent::check_ready(const char* what) const {
 
 Status Agent::begin_episode(const char* goal, const char* const* instructions, int count,
                             Executor& executor, int* unknown_words) {
+  UnknownWords words;
+  LWIT_RETURN_IF_ERROR(begin_episode(goal, instructions, count, executor, &words));
+  if (unknown_words) *unknown_words = words.count;
+  return Status::Ok();
+}
+
+Status Agent::begin_episode(const char* goal, const char* const* instructions, int count,
+                            Executor& executor, UnknownWords* unknown_words) {
   LWIT_RETURN_IF_ERROR(check_ready("begin_episode"));
   const agent_plan::Use& use = agent_plan::kPolicyAlone;
   const Status s = policy_.begin_episode(goal, instructions, count, scratch_ + use.at, use.bytes, executor,
@@ -193,74 +246,142 @@ void Agent::finish(AgentStepResult* out) const {
 }
 
 Status Agent::step(const uint8_t* const* frames, Executor& executor, AgentStepResult* out) {
+  if (!frames) return step(static_cast<const Frame*>(nullptr), executor, out);
+  Frame views[kK];
+  for (int k = 0; k < kK; ++k) views[k] = model_frame(frames[k]);
+  return step(views, executor, out);
+}
+
+Status Agent::check_frames(const Frame* frames, const char* what) const {
+  if (!frames) return Status::Error(StatusCode::kInvalidArgument, "agent: %s: frames is null", what);
+  for (int k = 0; k < kK; ++k) {
+    char name[48];
+    std::snprintf(name, sizeof(name), "agent: %s: frame %d (%s)", what, k, kViewNames[k]);
+    if (!frames[k].data) return Status::Error(StatusCode::kInvalidArgument, "%s is null", name);
+    LWIT_RETURN_IF_ERROR(check_frame(frames[k], name));
+    if (frames[k].width != kW || frames[k].height != kH) {
+      return Status::Error(StatusCode::kInvalidArgument,
+                           "%s is %dx%d: the model takes %dx%d (lwit::convert_frame resizes)", name,
+                           frames[k].width, frames[k].height, kW, kH);
+    }
+  }
+  return Status::Ok();
+}
+
+Status Agent::detect_views(const Frame* frames, Executor& executor, bool* concurrent, std::size_t* used,
+                           AgentTimings* timings) {
+  const Clock::time_point start = Clock::now();
+  *concurrent = concurrent_views_ && executor.threads() >= 2;
+  LWIT_RETURN_IF_ERROR(*concurrent ? detect_concurrent(frames, executor, used, timings)
+                                   : detect_serial(frames, executor, used, timings));
+  timings->detection_ms = ms_since(start);
+  return Status::Ok();
+}
+
+Status Agent::step(const Frame* frames, Executor& executor, AgentStepResult* out) {
+  const Clock::time_point start = Clock::now();
   LWIT_RETURN_IF_ERROR(check_ready("step"));
   if (!has_detector_) {
     return Status::Error(StatusCode::kInvalidArgument,
                          "agent: the weight file has no detector: use step_detections()");
   }
-  if (!frames || !out) return Status::Error(StatusCode::kInvalidArgument, "agent: step: null argument");
-  for (int k = 0; k < kK; ++k) {
-    if (!frames[k]) return Status::Error(StatusCode::kInvalidArgument, "agent: step: frame %d is null", k);
-  }
+  if (!out) return Status::Error(StatusCode::kInvalidArgument, "agent: step: null argument");
+  LWIT_RETURN_IF_ERROR(check_frames(frames, "step"));
   // Policy errors (no episode, episode done) must leave everything untouched: check first.
   const PolicyEpisodeState& ps = policy_.state();
   if (!ps.active) return Status::Error(StatusCode::kInvalidArgument, "agent: step before begin_episode");
   if (ps.done) return Status::Error(StatusCode::kEpisodeDone, "agent: the episode is done");
 
-  // The views, in the concurrent or the serial layout; then the policy and the mask at the
-  // layout's uses (agent_plan.h).
+  // The views; then the policy and the mask at the layout's uses (agent_plan.h).
+  AgentTimings timings;
+  bool concurrent = false;
   std::size_t used = 0;  // the furthest scratch byte touched
-  const agent_plan::Use* policy_use = &agent_plan::serial::kUse[agent_plan::serial::kPolicy];
-  const agent_plan::Use* mask_use = &agent_plan::serial::kUse[agent_plan::serial::kMask];
-  if (concurrent_views_ && executor.threads() >= 2) {
-    LWIT_RETURN_IF_ERROR(detect_concurrent(frames, executor, &used));
-    policy_use = &concurrent::kUse[concurrent::kPolicy];
-    mask_use = &concurrent::kUse[concurrent::kMask];
-  } else {
-    LWIT_RETURN_IF_ERROR(detect_serial(frames, executor, &used));
-  }
-  LWIT_RETURN_IF_ERROR(run_policy(scratch_ + policy_use->at, policy_use->bytes, executor));
-  used = agent_plan::max2(used, agent_plan::end(*policy_use));  // the policy reports no high water
+  LWIT_RETURN_IF_ERROR(detect_views(frames, executor, &concurrent, &used, &timings));
+  const agent_plan::Use& policy_use =
+      concurrent ? concurrent::kUse[concurrent::kPolicy] : agent_plan::serial::kUse[agent_plan::serial::kPolicy];
+  const agent_plan::Use& mask_use =
+      concurrent ? concurrent::kUse[concurrent::kMask] : agent_plan::serial::kUse[agent_plan::serial::kMask];
+  const Clock::time_point policy_start = Clock::now();
+  LWIT_RETURN_IF_ERROR(run_policy(scratch_ + policy_use.at, policy_use.bytes, executor));
+  used = agent_plan::max2(used, agent_plan::end(policy_use));  // the policy reports no high water
+  timings.policy_ms = ms_since(policy_start);
   finish(out);
   if (out->has_object) {
-    Arena arena = use_arena(scratch_, *mask_use);
+    const Clock::time_point mask_start = Clock::now();
+    Arena arena = use_arena(scratch_, mask_use);
     LWIT_RETURN_IF_ERROR(mask_for(state_->detector, state_->center, out->object_det, arena, executor,
                                   nullptr, state_->mask));
-    track(*mask_use, arena, &used);
+    track(mask_use, arena, &used);
     out->has_mask = true;
     out->mask = state_->mask;
+    timings.mask_ms = ms_since(mask_start);
   }
   note_use(used);
+  timings.total_ms = ms_since(start);
+  out->timings = timings;
   return Status::Ok();
 }
 
-Status Agent::detect_concurrent(const uint8_t* const* frames, Executor& executor, std::size_t* used) {
+Status Agent::detect(const Frame* frames, Executor& executor, ViewDetections* views, float* center_masks,
+                     AgentTimings* timings) {
+  const Clock::time_point start = Clock::now();
+  LWIT_RETURN_IF_ERROR(check_ready("detect"));
+  if (!has_detector_) return Status::Error(StatusCode::kInvalidArgument, "agent: the weight file has no detector");
+  if (!views) return Status::Error(StatusCode::kInvalidArgument, "agent: detect: views is null");
+  LWIT_RETURN_IF_ERROR(check_frames(frames, "detect"));
+  AgentTimings t;
+  bool concurrent = false;
+  std::size_t used = 0;
+  LWIT_RETURN_IF_ERROR(detect_views(frames, executor, &concurrent, &used, &t));
+  if (views != state_->views) std::memcpy(views, state_->views, sizeof(state_->views));
+  if (center_masks && state_->views[kCenter].count > 0) {
+    const agent_plan::Use& use = concurrent ? concurrent::kUse[concurrent::kAllMasks]
+                                            : agent_plan::serial::kUse[agent_plan::serial::kAllMasks];
+    const Clock::time_point mask_start = Clock::now();
+    Arena arena = use_arena(scratch_, use);
+    LWIT_RETURN_IF_ERROR(all_masks(state_->detector, state_->center, arena, executor, center_masks, nullptr));
+    track(use, arena, &used);
+    t.mask_ms = ms_since(mask_start);
+  }
+  note_use(used);
+  t.total_ms = ms_since(start);
+  if (timings) *timings = t;
+  return Status::Ok();
+}
+
+Status Agent::detect_concurrent(const Frame* frames, Executor& executor, std::size_t* used,
+                                AgentTimings* timings) {
   // The two lanes' phases (agent_plan.h). A lane's detections are the same bits as on any
   // executor (detect_proposals + detect_boxes is detect(), deterministic), so this is the
   // serial result.
-  Lanes lanes{&state_->detector, frames, state_->views, &state_->center, scratch_, 1, {}, {}, {}, {}};
+  Lanes lanes{&state_->detector, frames, state_->views, &state_->center, scratch_, 1, {}, {}, {}, {}, {}};
   for (int phase = 1; phase <= 2; ++phase) {
     lanes.phase = phase;
     executor.parallel_for(concurrent::kLanes, 1, run_lanes, &lanes);
     for (const Status& s : lanes.status) LWIT_RETURN_IF_ERROR(s);
   }
   for (std::size_t h : lanes.high_water) *used = h > *used ? h : *used;
+  for (int k = 0; k < kK; ++k) timings->detector_ms[k] = lanes.view_ms[k];
   return Status::Ok();
 }
 
-Status Agent::detect_serial(const uint8_t* const* frames, Executor& executor, std::size_t* used) {
+Status Agent::detect_serial(const Frame* frames, Executor& executor, std::size_t* used, AgentTimings* timings) {
   namespace serial = agent_plan::serial;
   // Side views first, each released after use; the center view last, its context kept.
   for (int k : kSideViews) {
+    const Clock::time_point view_start = Clock::now();
     Arena arena = use_arena(scratch_, serial::kUse[serial::kSideView]);
     DetectorContext side;
-    LWIT_RETURN_IF_ERROR(detect(state_->detector, frames[k], arena, executor, &state_->views[k], &side));
+    LWIT_RETURN_IF_ERROR(lwit::detect(state_->detector, frames[k], arena, executor, &state_->views[k], &side));
     track(serial::kUse[serial::kSideView], arena, used);
+    timings->detector_ms[k] = ms_since(view_start);
   }
+  const Clock::time_point view_start = Clock::now();
   Arena center = use_arena(scratch_, serial::kUse[serial::kCenterDetect]);
-  LWIT_RETURN_IF_ERROR(detect(state_->detector, frames[kCenter], center, executor, &state_->views[kCenter],
-                              &state_->center));
+  LWIT_RETURN_IF_ERROR(lwit::detect(state_->detector, frames[kCenter], center, executor, &state_->views[kCenter],
+                                    &state_->center));
   track(serial::kUse[serial::kCenterDetect], center, used);
+  timings->detector_ms[kCenter] = ms_since(view_start);
   if (center.used() > serial::kUse[serial::kCenterContext].bytes) {
     return Status::Error(StatusCode::kWorkspaceTooSmall,
                          "agent: the center view's context (%zu bytes) outgrew its plan (%zu)", center.used(),
@@ -288,9 +409,11 @@ Status Agent::step_detections(const ViewDetections* views, const float* center_m
     }
   }
   // Run the policy on a copy in the kept state (the caller's views may be anywhere).
+  const Clock::time_point start = Clock::now();
   if (views != state_->views) std::memcpy(state_->views, views, sizeof(state_->views));
   const agent_plan::Use& use = agent_plan::kPolicyAlone;
   const Status s = run_policy(scratch_ + use.at, use.bytes, executor);
+  const double policy_ms = ms_since(start);
   note_use(agent_plan::end(use));
   if (!s.ok()) return s;
   finish(out);
@@ -301,6 +424,8 @@ Status Agent::step_detections(const ViewDetections* views, const float* center_m
     out->has_mask = true;
     out->mask = state_->mask;
   }
+  out->timings.policy_ms = policy_ms;
+  out->timings.total_ms = ms_since(start);
   return Status::Ok();
 }
 

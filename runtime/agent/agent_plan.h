@@ -7,12 +7,22 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 
 #include "detector/detector.h"
 #include "lwit/agent.h"
 #include "lwit/policy.h"
 
 namespace lwit {
+
+// The model's action and class names, NUL-terminated (Agent::action_name / object_name):
+// each name's first byte at action_at / object_at in bytes.
+struct AgentNames {
+  static constexpr std::size_t kBytes = 16384;
+  char bytes[kBytes];
+  uint32_t action_at[kActions];
+  uint32_t object_at[kC];
+};
 
 // Kept in the workspace for the agent's lifetime (carved at init), followed by the
 // policy's tables (kTables).
@@ -22,6 +32,7 @@ struct AgentState {
   ViewDetections views[kK];          // the detections of the current step
   uint8_t mask[kH * kW];             // the selected detection's binary mask
   PolicyStepResult policy;           // the policy timesteps of the current step
+  AgentNames names;
 };
 
 namespace agent_plan {
@@ -63,17 +74,18 @@ constexpr std::size_t extent(const Use (&uses)[N]) {
 // The minimum layout: the views one after another, each detected with the whole executor.
 // The four side views are detected and released one at a time; the center view last, its
 // context (image + pyramid) kept while the policy runs and then while its selected
-// detection's mask is made.
+// detection's mask is made (Agent::detect: all the center's masks instead).
 namespace serial {
-enum Tick { kViews, kCenterView, kPolicyTick, kMaskTick };
-enum : int { kSideView, kCenterDetect, kCenterContext, kPolicy, kMask, kUses };
+enum Tick { kViews, kCenterView, kPolicyTick, kMaskTick, kAllMasksTick };
+enum : int { kSideView, kCenterDetect, kCenterContext, kPolicy, kMask, kAllMasks, kUses };
 constexpr std::size_t kAfterContext = align_up(kDetectorContextBytes);
 constexpr Use kUse[kUses] = {
     {0, kDetectorArenaBytes, kViews, kViews},                         // detect(), released
     {0, kDetectorArenaBytes, kCenterView, kCenterView},               // detect() of the center
-    {0, kDetectorContextBytes, kPolicyTick, kMaskTick},               // what that call keeps
+    {0, kDetectorContextBytes, kPolicyTick, kAllMasksTick},           // what that call keeps
     {kAfterContext, kPolicyWorkspaceBytes, kPolicyTick, kPolicyTick}, // Policy::step
     {kAfterContext, kMaskForArenaBytes, kMaskTick, kMaskTick},        // mask_for()
+    {kAfterContext, kAllMasksArenaBytes, kAllMasksTick, kAllMasksTick},  // all_masks()
 };
 static_assert(disjoint(kUse), "agent_plan::serial: two uses live at once share bytes");
 constexpr std::size_t kScratch = extent(kUse);
@@ -87,24 +99,24 @@ constexpr std::size_t kScratch = extent(kUse);
 //            kept in region C), up, then down's proposals (kept at the start of lane 1);
 //   phase 2: lane 0 the center's box branch (detect_boxes), lane 1 down's, above its
 //            proposals;
-// then the policy and the center's mask on the whole executor, after C (which holds the
+// then the policy and the center's mask (or all its masks) on the whole executor, after C (which holds the
 // center's pyramid). Scratch: [C | lane 1 | lane 0]; the center's proposals call runs from
 // C on into lane 1, which is free at that time. Ticks 0..2 are lane 1's steps of phase 1,
 // concurrent with all of lane 0's.
 namespace concurrent {
 constexpr int kLanes = 2;
-enum Tick { kLane1Center, kLane1Up, kLane1Down, kBoxes, kPolicyTick, kMaskTick };
+enum Tick { kLane1Center, kLane1Up, kLane1Down, kBoxes, kPolicyTick, kMaskTick, kAllMasksTick };
 constexpr std::size_t kViewRegion = align_up(kViewProposalsBytes);  // C
 constexpr std::size_t kLaneBytes = align_up(max2(max2(kDetectorArenaBytes, kDetectorProposalsArenaBytes),
                                                  kViewRegion + kDetectorBoxesArenaBytes));
 constexpr std::size_t kLaneAt[kLanes] = {kViewRegion + kLaneBytes, kViewRegion};
 enum : int {
   kCenterProposals, kCenterKept, kLeftRight, kUp, kDownProposals, kDownKept, kDownBoxes,
-  kCenterBoxes, kPolicy, kMask, kUses
+  kCenterBoxes, kPolicy, kMask, kAllMasks, kUses
 };
 constexpr Use kUse[kUses] = {
     {0, kDetectorProposalsArenaBytes, kLane1Center, kLane1Center},      // lane 1: detect_proposals()
-    {0, kViewProposalsBytes, kLane1Up, kMaskTick},                       // what it keeps (C)
+    {0, kViewProposalsBytes, kLane1Up, kAllMasksTick},                   // what it keeps (C)
     {kLaneAt[0], kDetectorArenaBytes, kLane1Center, kLane1Down},         // lane 0: detect() x2
     {kLaneAt[1], kDetectorArenaBytes, kLane1Up, kLane1Up},               // lane 1: detect()
     {kLaneAt[1], kDetectorProposalsArenaBytes, kLane1Down, kLane1Down},  // lane 1: detect_proposals()
@@ -113,6 +125,7 @@ constexpr Use kUse[kUses] = {
     {kLaneAt[0], kDetectorBoxesArenaBytes, kBoxes, kBoxes},              // lane 0: detect_boxes()
     {kViewRegion, kPolicyWorkspaceBytes, kPolicyTick, kPolicyTick},      // Policy::step
     {kViewRegion, kMaskForArenaBytes, kMaskTick, kMaskTick},             // mask_for()
+    {kViewRegion, kAllMasksArenaBytes, kAllMasksTick, kAllMasksTick},    // all_masks()
 };
 static_assert(disjoint(kUse), "agent_plan::concurrent: two uses live at once share bytes");
 constexpr std::size_t kScratch = extent(kUse);
