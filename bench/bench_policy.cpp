@@ -67,16 +67,17 @@ Fixture& fixture() {
     st = f->policy.bind(f->model, f->tables.data(), f->tables.size());
     if (!st.ok()) die(st.message);
     const std::string dir = kDir + "/episodes/full";
-    lwit_io::JsonValue ep;
-    if (!lwit_io::read_json_file(dir + "/episode.json", &ep, &error)) die(error);
-    f->goal = ep.find("goal")->string;
-    for (const auto& s : ep.find("instructions")->array) f->instructions.push_back(s.string);
+    lwit_io::JsonDocument doc;
+    if (!lwit_io::read_json_file(dir + "/episode.json", &doc, &error)) die(error);
+    const lwit_io::JsonValue ep = doc.root();
+    f->goal = ep.find("goal").string();
+    for (lwit_io::JsonValue s : ep.find("instructions").elements()) f->instructions.push_back(s.string());
     for (const auto& s : f->instructions) f->instruction_ptrs.push_back(s.c_str());
     static const char* kViews[lwit::kK] = {"center", "left", "right", "up", "down"};
-    for (const auto& frame : ep.find("frames")->array) {
+    for (lwit_io::JsonValue frame : ep.find("frames").elements()) {
       std::unique_ptr<lwit::ViewDetections[]> views(new lwit::ViewDetections[lwit::kK]);
       for (int k = 0; k < lwit::kK; ++k) {
-        load_view(dir + "/" + frame.find("detections")->find(kViews[k])->string, &views[k]);
+        load_view(dir + "/" + frame.find("detections").find(kViews[k]).string(), &views[k]);
       }
       f->frames.push_back(std::move(views));
     }

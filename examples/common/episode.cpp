@@ -2,12 +2,15 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <string_view>
 
 #include "file_util.h"
 #include "json.h"
 #include "npy.h"
+#include "text.h"
 
 namespace lwit_io {
 
@@ -15,7 +18,7 @@ const char* const kViewNames[lwit::kK] = {"center", "left", "right", "up", "down
 
 namespace {
 
-int view_index(const std::string& name) {
+int view_index(std::string_view name) {
   for (int k = 0; k < lwit::kK; ++k) {
     if (name == kViewNames[k]) return k;
   }
@@ -27,15 +30,35 @@ bool file_exists(const std::string& path) {
   return stat(path.c_str(), &st) == 0;
 }
 
+// SPEC section 6: paths are relative to the episode directory. Refuses an empty, absolute
+// or NUL-holding path and any ".." component (which could leave the directory).
+bool check_relative_path(std::string_view path, const std::string& what, const std::string& file,
+                         std::string* error) {
+  const char* why = nullptr;
+  if (path.empty()) why = "is an empty path";
+  else if (path[0] == '/') why = "is an absolute path (paths are relative to the episode directory)";
+  std::size_t start = 0;
+  while (!why && start <= path.size()) {
+    const std::size_t end = std::min(path.find('/', start), path.size());
+    if (path.substr(start, end - start) == "..") {
+      why = "has a '..' component (paths stay inside the episode directory)";
+    }
+    start = end + 1;
+  }
+  if (!why) return true;
+  *error = file + ": " + what + " " + quoted(path) + " " + why;
+  return false;
+}
+
 // A member of `obj` that must be a string; `what` names it in messages.
 bool get_string(const JsonValue& v, const std::string& what, const std::string& file,
                 std::string* out, std::string* error) {
   if (!v.is_string()) {
-    *error = file + ": " + what + " must be a string, found " + json_type_name(v.type) + " at " +
+    *error = file + ": " + what + " must be a string, found " + json_type_name(v.type()) + " at " +
              v.where();
     return false;
   }
-  *out = v.string;
+  *out = v.string();
   return true;
 }
 
@@ -43,31 +66,33 @@ bool parse_frame(const JsonValue& f, int index, const std::string& dir, const st
                  EpisodeFrame* out, std::string* error) {
   const std::string what = "frames[" + std::to_string(index) + "]";
   if (!f.is_object()) {
-    *error = file + ": " + what + " must be an object, found " + json_type_name(f.type) + " at " +
+    *error = file + ": " + what + " must be an object, found " + json_type_name(f.type()) + " at " +
              f.where();
     return false;
   }
-  for (const auto& member : f.object) {
-    const std::string& key = member.first;
-    const JsonValue& v = member.second;
+  for (const JsonMember& member : f.members()) {
+    const std::string_view key = member.name();
+    const JsonValue v = member.value;
     if (key == "expert_action") {
       if (!get_string(v, what + ".expert_action", file, &out->expert_action, error)) return false;
     } else if (key == "detections") {
       if (!v.is_object()) {
         *error = file + ": " + what + ".detections must be an object {view: prefix}, found " +
-                 json_type_name(v.type) + " at " + v.where();
+                 json_type_name(v.type()) + " at " + v.where();
         return false;
       }
       out->has_detections = true;
-      for (const auto& view : v.object) {
-        const int k = view_index(view.first);
+      for (const JsonMember& view : v.members()) {
+        const int k = view_index(view.name());
         if (k < 0) {
-          *error = file + ": " + what + ".detections: unknown view name '" + view.first +
-                   "' (views are center, left, right, up, down)";
+          *error = file + ": " + what + ".detections: unknown view name " + quoted(view.name()) +
+                   " (views are center, left, right, up, down)";
           return false;
         }
+        const std::string field = what + ".detections." + kViewNames[k];
         std::string prefix;
-        if (!get_string(view.second, what + ".detections." + view.first, file, &prefix, error)) {
+        if (!get_string(view.value, field, file, &prefix, error) ||
+            !check_relative_path(prefix, field, file, error)) {
           return false;
         }
         out->detections[k] = join_path(dir, prefix);
@@ -75,14 +100,14 @@ bool parse_frame(const JsonValue& f, int index, const std::string& dir, const st
     } else {
       const int k = view_index(key);
       if (k < 0) {
-        *error = file + ": " + what + ": unknown view name '" + key +
-                 "' (expected center, left, right, up, down, expert_action or detections)";
+        *error = file + ": " + what + ": unknown view name " + quoted(key) +
+                 " (expected center, left, right, up, down, expert_action or detections)";
         return false;
       }
+      const std::string field = what + "." + kViewNames[k];
       std::string path;
-      if (!get_string(v, what + "." + key, file, &path, error)) return false;
-      if (path.empty()) {
-        *error = file + ": " + what + "." + key + " is an empty path";
+      if (!get_string(v, field, file, &path, error) ||
+          !check_relative_path(path, field, file, error)) {
         return false;
       }
       out->image[k] = join_path(dir, path);
@@ -105,7 +130,7 @@ bool parse_frame(const JsonValue& f, int index, const std::string& dir, const st
 bool load_part(const std::string& prefix, const char* suffix, std::vector<int64_t> want,
                NpyArray* out, std::string* error) {
   const std::string path = prefix + suffix;
-  if (!read_npy(path, out, error)) return false;
+  if (!read_npy(path, out, error, kNpyLimit)) return false;
   bool ok = out->shape.size() == want.size();
   for (std::size_t i = 0; ok && i < want.size(); ++i) ok = want[i] < 0 || want[i] == out->shape[i];
   if (!ok) {
@@ -139,52 +164,59 @@ bool read_episode(const std::string& dir, Episode* out, std::string* error) {
                               : dir + ": episode directory not found";
     return false;
   }
-  JsonValue root;
-  if (!read_json_file(file, &root, error)) return false;
+  JsonDocument doc;
+  if (!read_json_file(file, &doc, error, kEpisodeJsonLimit)) return false;
+  const JsonValue root = doc.root();
   if (!root.is_object()) {
     *error = file + ": the top level must be an object with goal, instructions and frames";
     return false;
   }
   *out = Episode();
   out->dir = dir;
-  for (const auto& member : root.object) {
-    const std::string& key = member.first;
+  for (const JsonMember& member : root.members()) {
+    const std::string_view key = member.name();
     if (key != "goal" && key != "instructions" && key != "frames") {
-      *error = file + ": unknown key '" + key + "' (expected goal, instructions, frames)";
+      *error = file + ": unknown key " + quoted(key) + " (expected goal, instructions, frames)";
       return false;
     }
   }
-  const JsonValue* goal = root.find("goal");
-  const JsonValue* instructions = root.find("instructions");
-  const JsonValue* frames = root.find("frames");
+  const JsonValue goal = root.find("goal");
+  const JsonValue instructions = root.find("instructions");
+  const JsonValue frames = root.find("frames");
   if (!goal || !instructions || !frames) {
     *error = file + ": missing \"" + (!goal ? "goal" : !instructions ? "instructions" : "frames") +
              "\"";
     return false;
   }
-  if (!get_string(*goal, "goal", file, &out->goal, error)) return false;
-  if (!instructions->is_array()) {
+  if (!get_string(goal, "goal", file, &out->goal, error)) return false;
+  if (!instructions.is_array()) {
     *error = file + ": instructions must be an array of strings, found " +
-             json_type_name(instructions->type) + " at " + instructions->where();
+             json_type_name(instructions.type()) + " at " + instructions.where();
     return false;
   }
-  for (std::size_t i = 0; i < instructions->array.size(); ++i) {
-    std::string text;
-    if (!get_string(instructions->array[i], "instructions[" + std::to_string(i) + "]", file, &text,
-                    error)) {
+  std::size_t i = 0;
+  for (const JsonValue text : instructions.elements()) {
+    out->instructions.emplace_back();
+    if (!get_string(text, "instructions[" + std::to_string(i++) + "]", file,
+                    &out->instructions.back(), error)) {
       return false;
     }
-    out->instructions.push_back(text);
   }
-  if (!frames->is_array()) {
-    *error = file + ": frames must be an array, found " + json_type_name(frames->type) + " at " +
-             frames->where();
+  if (!frames.is_array()) {
+    *error = file + ": frames must be an array, found " + json_type_name(frames.type()) + " at " +
+             frames.where();
     return false;
   }
-  for (std::size_t i = 0; i < frames->array.size(); ++i) {
-    EpisodeFrame frame;
-    if (!parse_frame(frames->array[i], static_cast<int>(i), dir, file, &frame, error)) return false;
-    out->frames.push_back(frame);
+  if (frames.size() > kMaxEpisodeFrames) {
+    *error = file + ": " + std::to_string(frames.size()) + " frames, at most " +
+             std::to_string(kMaxEpisodeFrames);
+    return false;
+  }
+  out->frames.resize(frames.size());
+  i = 0;
+  for (const JsonValue frame : frames.elements()) {
+    if (!parse_frame(frame, static_cast<int>(i), dir, file, &out->frames[i], error)) return false;
+    ++i;
   }
   return true;
 }
@@ -240,7 +272,8 @@ bool read_view_detections(const std::string& prefix, bool want_masks, lwit::View
   }
   *has_masks = false;
   const std::string mask_path = prefix + ".masks.npy";
-  if (want_masks && file_exists(mask_path)) {
+  struct stat st;
+  if (want_masks && lstat(mask_path.c_str(), &st) == 0) {  // a dangling link is an error too
     NpyArray m;
     if (!load_part(prefix, ".masks.npy", {n, lwit::kH, lwit::kW}, &m, error)) return false;
     if (m.dtype != NpyDType::kF32) {

@@ -2,6 +2,12 @@
 // own detections as .npy files). Everything is validated with one-line errors that name
 // the file and the field at fault.
 //
+// read_episode checks episode.json whole (at most 64 MiB, kMaxEpisodeFrames frames): its
+// structure, the view names, and that every path is relative to the episode directory (no
+// absolute path, no ".." component). The files a frame names are read and checked by
+// load_frame, when the frame is used: a run streams its frames, so that the first action
+// comes as quickly for a long episode as for a short one.
+//
 // episode.json:
 //   {"goal": str, "instructions": [str, ...],
 //    "frames": [{"center": path, "left": path, "right": path, "up": path, "down": path,
@@ -22,6 +28,9 @@
 #include "lwit/sizes.h"
 
 namespace lwit_io {
+
+// The most frames an episode may hold (bounds the memory of a parsed episode).
+constexpr std::size_t kMaxEpisodeFrames = 100000;
 
 // View names in SPEC order (index = lwit::View).
 extern const char* const kViewNames[lwit::kK];

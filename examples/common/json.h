@@ -1,40 +1,153 @@
-// A small JSON reader (for episode.json) and writer (for trace.jsonl, detections.jsonl).
-// The reader is a strict RFC 8259 recursive-descent parser; errors give line and column.
+// A small JSON reader (for episode.json and the test fixtures) and writer (for trace.jsonl,
+// detections.jsonl).
+//
+// The reader is a strict RFC 8259 parser: UTF-8 only (invalid UTF-8 is refused), no
+// duplicate keys, no "\u0000" in strings (a NUL would silently cut the text short), numbers
+// within the range of a double, nesting at most 64 deep; errors give line and column.
+// A parsed document is compact: one 12-byte node per value, strings without escapes kept in
+// place in the text, so memory is a small constant factor of the text's size (at most about
+// 7x, for a text of nothing but one-digit numbers), and the duplicate-key check is linear.
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
-#include <utility>
+#include <string_view>
 #include <vector>
+
+#include "file_util.h"
 
 namespace lwit_io {
 
-struct JsonValue {
-  enum class Type { kNull, kBool, kNumber, kString, kArray, kObject };
-  Type type = Type::kNull;
-  bool boolean = false;
-  double number = 0;
-  std::string string;                                    // UTF-8
-  std::vector<JsonValue> array;
-  std::vector<std::pair<std::string, JsonValue>> object;  // in file order
-  int line = 0, column = 0;                              // where the value starts (1-based)
+struct JsonData;  // the nodes and the text of a document
 
-  // Member of an object by key, or nullptr.
-  const JsonValue* find(const std::string& key) const;
-  bool is_string() const { return type == Type::kString; }
-  bool is_array() const { return type == Type::kArray; }
-  bool is_object() const { return type == Type::kObject; }
-  // "line 3, column 7", for messages.
+// A view of one value of a JsonDocument; valid while the document lives. A default or
+// "not found" value is invalid (valid() is false, its type is kNull).
+class JsonValue {
+ public:
+  enum class Type : uint8_t { kNull, kBool, kNumber, kString, kArray, kObject };
+
+  JsonValue() = default;
+  bool valid() const { return doc_ != nullptr; }
+  explicit operator bool() const { return valid(); }
+
+  Type type() const;
+  bool is_null() const { return type() == Type::kNull; }
+  bool is_bool() const { return type() == Type::kBool; }
+  bool is_number() const { return type() == Type::kNumber; }
+  bool is_string() const { return valid() && type() == Type::kString; }
+  bool is_array() const { return valid() && type() == Type::kArray; }
+  bool is_object() const { return valid() && type() == Type::kObject; }
+
+  bool boolean() const;       // false unless a boolean
+  double number() const;      // 0 unless a number
+  std::string_view str() const;  // UTF-8 (no NUL); empty unless a string
+  std::string string() const { return std::string(str()); }
+
+  // Elements of an array or members of an object (0 otherwise).
+  std::size_t size() const;
+  // The i-th element of an array (invalid when out of range); walks i siblings.
+  JsonValue at(std::size_t i) const;
+  // Member of an object by key (invalid when missing).
+  JsonValue find(std::string_view key) const;
+
+  // Iteration over an array's elements (for (JsonValue e : v.elements())) or an object's
+  // members in file order (for (const JsonMember& m : v.members())).
+  class Elements;
+  class Members;
+  Elements elements() const;
+  Members members() const;
+
+  // Where the value starts, 1-based; "line 3, column 7", for messages.
+  int line() const;
+  int column() const;
   std::string where() const;
+
+ private:
+  friend struct JsonData;
+  friend class JsonDocument;
+  JsonValue(const JsonData* doc, uint32_t index) : doc_(doc), index_(index) {}
+  uint32_t end_index() const;
+  const JsonData* doc_ = nullptr;
+  uint32_t index_ = 0;
+};
+
+struct JsonMember {
+  JsonValue key;  // a string
+  JsonValue value;
+  std::string_view name() const { return key.str(); }
+};
+
+class JsonValue::Elements {
+ public:
+  class Iterator {
+   public:
+    JsonValue operator*() const { return JsonValue(doc_, index_); }
+    Iterator& operator++();
+    bool operator!=(const Iterator& o) const { return index_ != o.index_; }
+   private:
+    friend class Elements;
+    Iterator(const JsonData* doc, uint32_t index) : doc_(doc), index_(index) {}
+    const JsonData* doc_;
+    uint32_t index_;
+  };
+  Iterator begin() const { return Iterator(doc_, first_); }
+  Iterator end() const { return Iterator(doc_, end_); }
+ private:
+  friend class JsonValue;
+  Elements(const JsonData* doc, uint32_t first, uint32_t end) : doc_(doc), first_(first), end_(end) {}
+  const JsonData* doc_;
+  uint32_t first_, end_;
+};
+
+class JsonValue::Members {
+ public:
+  class Iterator {
+   public:
+    JsonMember operator*() const;
+    Iterator& operator++();
+    bool operator!=(const Iterator& o) const { return index_ != o.index_; }
+   private:
+    friend class Members;
+    Iterator(const JsonData* doc, uint32_t index) : doc_(doc), index_(index) {}
+    const JsonData* doc_;
+    uint32_t index_;
+  };
+  Iterator begin() const { return Iterator(doc_, first_); }
+  Iterator end() const { return Iterator(doc_, end_); }
+ private:
+  friend class JsonValue;
+  Members(const JsonData* doc, uint32_t first, uint32_t end) : doc_(doc), first_(first), end_(end) {}
+  const JsonData* doc_;
+  uint32_t first_, end_;
+};
+
+// A parsed JSON text. Movable; values stay valid when it moves.
+class JsonDocument {
+ public:
+  JsonDocument();
+  ~JsonDocument();
+  JsonDocument(JsonDocument&&) noexcept;
+  JsonDocument& operator=(JsonDocument&&) noexcept;
+  JsonValue root() const;  // invalid when nothing was parsed
+
+ private:
+  friend std::size_t json_memory_bytes(const JsonDocument& doc);
+  friend bool parse_json(std::string text, const std::string& name, JsonDocument* out,
+                         std::string* error);
+  std::unique_ptr<JsonData> data_;
 };
 
 const char* json_type_name(JsonValue::Type t);
 
-// Parses text; on failure returns false with "<name>:<line>:<column>: <reason>".
-bool parse_json(const std::string& text, const std::string& name, JsonValue* out,
-                std::string* error);
-// Reads and parses a file.
-bool read_json_file(const std::string& path, JsonValue* out, std::string* error);
+// Bytes a parsed document holds (its text, decoded strings and nodes), for tests.
+std::size_t json_memory_bytes(const JsonDocument& doc);
+
+// Parses text; on failure returns false with "<name>:<line>:<column>: <reason>" (one line).
+bool parse_json(std::string text, const std::string& name, JsonDocument* out, std::string* error);
+// Reads (a regular file, at most limit) and parses a file.
+bool read_json_file(const std::string& path, JsonDocument* out, std::string* error,
+                    const ReadLimit& limit = kAnyFileLimit);
 
 // Builds one JSON text (e.g. one line of a .jsonl file). Commas are inserted automatically;
 // floats are printed with %.9g (round-trips every float32), non-finite floats as null.

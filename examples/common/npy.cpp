@@ -267,9 +267,9 @@ bool parse_npy(const uint8_t* data, std::size_t size, const std::string& name, N
   return true;
 }
 
-bool read_npy(const std::string& path, NpyArray* out, std::string* error) {
+bool read_npy(const std::string& path, NpyArray* out, std::string* error, const ReadLimit& limit) {
   std::vector<uint8_t> data;
-  if (!read_file(path, &data, error)) return false;
+  if (!read_file(path, &data, error, limit)) return false;
   return parse_npy(data.data(), data.size(), path, out, error);
 }
 

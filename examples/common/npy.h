@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include "file_util.h"
+
 namespace lwit_io {
 
 enum class NpyDType { kF32, kI64, kI32, kU8 };
@@ -40,7 +42,9 @@ struct NpyArray {
 
 // Reads a whole .npy file. On failure returns false and sets *error to a one-line reason
 // starting with the path; *out is then unspecified.
-bool read_npy(const std::string& path, NpyArray* out, std::string* error);
+// Only a regular file of at most limit bytes is read (see file_util.h).
+bool read_npy(const std::string& path, NpyArray* out, std::string* error,
+              const ReadLimit& limit = kAnyFileLimit);
 
 // Parses .npy bytes already in memory (name is used in messages only).
 bool parse_npy(const uint8_t* data, std::size_t size, const std::string& name, NpyArray* out,

@@ -55,25 +55,26 @@ void fill_view(const std::string& prefix, lwit::ViewDetections* v) {
 Episode load_episode(const std::string& name) {
   Episode e;
   const std::string dir = fixtures_dir() + "/episodes/" + name;
-  lwit_io::JsonValue ep;
+  lwit_io::JsonDocument doc;
   std::string error;
-  REQUIRE_MESSAGE(lwit_io::read_json_file(dir + "/episode.json", &ep, &error), error);
+  REQUIRE_MESSAGE(lwit_io::read_json_file(dir + "/episode.json", &doc, &error), error);
+  const lwit_io::JsonValue ep = doc.root();
   REQUIRE_MESSAGE(lwit_io::read_json_file(dir + "/summary.json", &e.summary, &error), error);
-  e.goal = ep.find("goal")->string;
-  for (const auto& s : ep.find("instructions")->array) e.instructions.push_back(s.string);
+  e.goal = ep.find("goal").string();
+  for (lwit_io::JsonValue s : ep.find("instructions").elements()) e.instructions.push_back(s.string());
   for (const auto& s : e.instructions) e.instruction_ptrs.push_back(s.c_str());
   static const char* kViews[lwit::kK] = {"center", "left", "right", "up", "down"};
-  for (const auto& frame : ep.find("frames")->array) {
+  for (lwit_io::JsonValue frame : ep.find("frames").elements()) {
     std::unique_ptr<lwit::ViewDetections[]> views(new lwit::ViewDetections[lwit::kK]);
-    const lwit_io::JsonValue* det = frame.find("detections");
-    REQUIRE(det != nullptr);
-    for (int k = 0; k < lwit::kK; ++k) fill_view(dir + "/" + det->find(kViews[k])->string, &views[k]);
+    const lwit_io::JsonValue det = frame.find("detections");
+    REQUIRE(det.is_object());
+    for (int k = 0; k < lwit::kK; ++k) fill_view(dir + "/" + det.find(kViews[k]).string(), &views[k]);
     e.frames.push_back(std::move(views));
   }
   std::ifstream in(dir + "/reference.jsonl");
   std::string line;
   while (std::getline(in, line)) {
-    lwit_io::JsonValue rec;
+    lwit_io::JsonDocument rec;
     REQUIRE_MESSAGE(lwit_io::parse_json(line, "reference.jsonl", &rec, &error), error);
     e.reference.push_back(std::move(rec));
   }
@@ -83,7 +84,7 @@ Episode load_episode(const std::string& name) {
 
 std::vector<float> floats(const lwit_io::JsonValue& array) {
   std::vector<float> out;
-  for (const auto& v : array.array) out.push_back(static_cast<float>(v.number));
+  for (lwit_io::JsonValue v : array.elements()) out.push_back(static_cast<float>(v.number()));
   return out;
 }
 

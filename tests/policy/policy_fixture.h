@@ -30,8 +30,8 @@ struct Episode {
   std::vector<const char*> instruction_ptrs;
   // frames[f][k]: the K views of frame f.
   std::vector<std::unique_ptr<lwit::ViewDetections[]>> frames;
-  std::vector<lwit_io::JsonValue> reference;  // one per policy timestep
-  lwit_io::JsonValue summary;
+  std::vector<lwit_io::JsonDocument> reference;  // one per policy timestep
+  lwit_io::JsonDocument summary;
 };
 Episode load_episode(const std::string& name);
 

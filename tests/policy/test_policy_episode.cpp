@@ -78,25 +78,25 @@ TEST_CASE("policy matches the PyTorch reference over whole episodes") {
     CAPTURE(name);
     const Episode e = policy_test::load_episode(name);
     const Run run = run_episode(policy, e, lwit::serial_executor());
-    CHECK(run.unknown == static_cast<int>(e.summary.find("unknown_words")->number));
-    CHECK(run.done == e.summary.find("done")->boolean);
+    CHECK(run.unknown == static_cast<int>(e.summary.root().find("unknown_words").number()));
+    CHECK(run.done == e.summary.root().find("done").boolean());
     REQUIRE(run.timesteps.size() == e.reference.size());
     for (std::size_t i = 0; i < e.reference.size(); ++i) {
       const lwit::PolicyTimestep& got = run.timesteps[i];
-      const lwit_io::JsonValue& ref = e.reference[i];
+      const lwit_io::JsonValue ref = e.reference[i].root();
       const int t = static_cast<int>(i);
       CHECK(got.t == t);
-      CHECK(got.instr == static_cast<int>(ref.find("instr")->number));
-      REQUIRE_MESSAGE(got.action == static_cast<int>(ref.find("action_index")->number), "t=" << t);
-      CHECK(got.object == static_cast<int>(ref.find("object")->number));
-      CHECK_MESSAGE(got.mask_det == static_cast<int>(ref.find("mask_det")->number), "t=" << t);
-      check_close(got.p_action, policy_test::floats(*ref.find("p_action")), lwit::kActions, "p_action", t);
-      check_close(got.p_instr_action, policy_test::floats(*ref.find("p_instr_action")), lwit::kNA,
+      CHECK(got.instr == static_cast<int>(ref.find("instr").number()));
+      REQUIRE_MESSAGE(got.action == static_cast<int>(ref.find("action_index").number()), "t=" << t);
+      CHECK(got.object == static_cast<int>(ref.find("object").number()));
+      CHECK_MESSAGE(got.mask_det == static_cast<int>(ref.find("mask_det").number()), "t=" << t);
+      check_close(got.p_action, policy_test::floats(ref.find("p_action")), lwit::kActions, "p_action", t);
+      check_close(got.p_instr_action, policy_test::floats(ref.find("p_instr_action")), lwit::kNA,
                   "p_instr_action", t);
-      check_close(got.p_instr_object, policy_test::floats(*ref.find("p_instr_object")), lwit::kNO,
+      check_close(got.p_instr_object, policy_test::floats(ref.find("p_instr_object")), lwit::kNO,
                   "p_instr_object", t);
-      check_close(got.view_gate, policy_test::floats(*ref.find("view_gate")), lwit::kK, "view_gate", t);
-      const std::vector<float> p_mask = policy_test::floats(*ref.find("p_mask"));
+      check_close(got.view_gate, policy_test::floats(ref.find("view_gate")), lwit::kK, "view_gate", t);
+      const std::vector<float> p_mask = policy_test::floats(ref.find("p_mask"));
       REQUIRE(got.p_mask_count == static_cast<int>(p_mask.size()));
       if (!p_mask.empty()) check_close(got.p_mask, p_mask, got.p_mask_count, "p_mask", t);
     }

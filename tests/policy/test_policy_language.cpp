@@ -41,20 +41,21 @@ TEST_CASE("tokenizer splits as SPEC section 5 says") {
 TEST_CASE("encodings match the Python reference for both vocabularies") {
   auto with_specials = policy_test::load_model("policy.lwt");
   auto without = policy_test::load_model("vocab_nounk.lwt");
-  lwit_io::JsonValue cases;
+  lwit_io::JsonDocument doc;
   std::string error;
   REQUIRE_MESSAGE(lwit_io::read_json_file(policy_test::fixtures_dir() + "/tokenizer_cases.json",
-                                          &cases, &error), error);
-  REQUIRE(cases.array.size() >= 10);
+                                          &doc, &error), error);
+  const lwit_io::JsonValue cases = doc.root();
+  REQUIRE(cases.size() >= 10);
   const lwit::VocabSpecials sp1 = lwit::find_vocab_specials(with_specials->model);
   const lwit::VocabSpecials sp2 = lwit::find_vocab_specials(without->model);
   CHECK(sp1.goal >= 0);
   CHECK(sp1.unk >= 0);
   CHECK(sp2.goal == -1);
   CHECK(sp2.unk == -1);
-  for (const auto& c : cases.array) {
-    const std::string text = c.find("text")->string;
-    const bool goal = c.find("goal")->boolean;
+  for (lwit_io::JsonValue c : cases.elements()) {
+    const std::string text = c.find("text").string();
+    const bool goal = c.find("goal").boolean();
     CAPTURE(text);
     for (int v = 0; v < 2; ++v) {
       const lwit::ModelFile& model = v == 0 ? with_specials->model : without->model;
@@ -64,19 +65,19 @@ TEST_CASE("encodings match the Python reference for both vocabularies") {
       int count = 0, unknown = 0;
       const lwit::Status st = lwit::encode_text(model, v == 0 ? sp1 : sp2, text.c_str(), goal, "text",
                                                 lower, sizeof(lower), ids, &count, &unknown);
-      const lwit_io::JsonValue* want = c.find(std::string("ids") + suffix);
+      const lwit_io::JsonValue want = c.find(std::string("ids") + suffix);
       CAPTURE(suffix);
-      if (want->type == lwit_io::JsonValue::Type::kNull) {
+      if (want.is_null()) {
         CHECK(!st.ok());
         CAPTURE(st.message);
-        CAPTURE(c.find(std::string("error") + suffix)->string);
+        CAPTURE(c.find(std::string("error") + suffix).string());
         continue;
       }
       REQUIRE_MESSAGE(st.ok(), st.message);
       std::vector<int> got(ids, ids + count), expected;
-      for (const auto& id : want->array) expected.push_back(static_cast<int>(id.number));
+      for (lwit_io::JsonValue id : want.elements()) expected.push_back(static_cast<int>(id.number()));
       CHECK(got == expected);
-      CHECK(unknown == static_cast<int>(c.find(std::string("unknown") + suffix)->number));
+      CHECK(unknown == static_cast<int>(c.find(std::string("unknown") + suffix).number()));
     }
   }
 }

@@ -126,7 +126,7 @@ TEST_CASE("errors leave the episode state untouched") {
 
   // After done, step is refused and changes nothing.
   const Episode sparse = policy_test::load_episode("sparse");
-  REQUIRE(sparse.summary.find("done")->boolean);
+  REQUIRE(sparse.summary.root().find("done").boolean());
   REQUIRE(policy.begin_episode(sparse.goal.c_str(), sparse.instruction_ptrs.data(),
                                static_cast<int>(sparse.instruction_ptrs.size()), ws, wsb, ex).ok());
   bool done = false;
