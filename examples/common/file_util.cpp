@@ -177,7 +177,7 @@ bool OutputFile::write(const void* data, std::size_t bytes, std::string* error) 
   return true;
 }
 
-bool OutputFile::commit(std::string* error) {
+bool OutputFile::commit_as(const std::string& path, std::string* error) {
   if (fd_ < 0) {
     *error = path_ + ": not open for writing";
     return false;
@@ -191,12 +191,12 @@ bool OutputFile::commit(std::string* error) {
   }
   // Checked again: a symlink planted at the path while writing is refused too (rename
   // would replace the link itself, never write through it).
-  if (!check_output_path(path_, error)) {
+  if (!check_output_path(path, error)) {
     ::unlink(temp_.c_str());
     return false;
   }
-  if (std::rename(temp_.c_str(), path_.c_str()) != 0) {
-    *error = path_ + ": cannot rename into place: " + std::strerror(errno);
+  if (std::rename(temp_.c_str(), path.c_str()) != 0) {
+    *error = path + ": cannot rename into place: " + std::strerror(errno);
     ::unlink(temp_.c_str());
     return false;
   }
@@ -209,6 +209,20 @@ void OutputFile::abandon() {
   fd_ = -1;
   if (!temp_.empty()) ::unlink(temp_.c_str());
   temp_.clear();
+}
+
+bool remove_file(const std::string& path, std::string* error) {
+  struct stat st;
+  if (lstat(path.c_str(), &st) != 0) return true;
+  if (!S_ISREG(st.st_mode) && !S_ISLNK(st.st_mode)) {
+    *error = path + ": exists and is " + kind_of(st.st_mode);
+    return false;
+  }
+  if (::unlink(path.c_str()) != 0) {
+    *error = path + ": cannot remove: " + std::strerror(errno);
+    return false;
+  }
+  return true;
 }
 
 bool write_file(const std::string& path, const void* data, std::size_t bytes, std::string* error) {

@@ -25,6 +25,8 @@ struct ReadLimit {
 constexpr ReadLimit kEpisodeJsonLimit = {std::size_t{64} << 20, "episode.json"};
 constexpr ReadLimit kImageLimit = {std::size_t{8} << 20, "an image"};
 constexpr ReadLimit kNpyLimit = {std::size_t{16} << 20, "a .npy file"};
+// A mapped file (the model) is not read into memory: no practical limit.
+constexpr ReadLimit kMappedFileLimit = {~std::size_t{0}, "a mapped file"};
 // Other reads (test fixtures, tools).
 constexpr ReadLimit kAnyFileLimit = {std::size_t{1} << 30, "a file"};
 
@@ -53,8 +55,10 @@ class OutputFile {
   bool open(const std::string& path, std::string* error);
   // Writes bytes (one line, newline included, for a line file); false on any failure.
   bool write(const void* data, std::size_t bytes, std::string* error);
-  // Closes (checked) and renames the temporary file to the path.
-  bool commit(std::string* error);
+  // Closes (checked) and renames the temporary file to the path (commit_as: to another
+  // path in the same directory).
+  bool commit(std::string* error) { return commit_as(path_, error); }
+  bool commit_as(const std::string& path, std::string* error);
   // Removes the temporary file.
   void abandon();
   bool is_open() const { return fd_ >= 0; }
@@ -64,6 +68,10 @@ class OutputFile {
   int fd_ = -1;
   std::string path_, temp_;
 };
+
+// Removes path when it is a regular file or a symbolic link (never what a link points to);
+// true when nothing is left there.
+bool remove_file(const std::string& path, std::string* error);
 
 // "dir" + "/" + "name" (name returned as is when absolute or dir is empty).
 std::string join_path(const std::string& dir, const std::string& name);

@@ -3,53 +3,137 @@
 #include <stb_image.h>
 #include <stb_image_write.h>
 
+#include <cstring>
+
+#include "file_util.h"
 #include "lwit/sizes.h"
 
 namespace lwit_io {
+namespace {
 
-bool load_rgb_image(const std::string& path, Image* out, std::string* error) {
-  FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) {
-    *error = path + ": cannot open image";
+bool is_png(const std::vector<uint8_t>& d) {
+  static const uint8_t kSig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+  return d.size() >= 8 && std::memcmp(d.data(), kSig, 8) == 0;
+}
+
+bool is_jpeg(const std::vector<uint8_t>& d) {
+  return d.size() >= 3 && d[0] == 0xFF && d[1] == 0xD8 && d[2] == 0xFF;
+}
+
+uint32_t be32(const uint8_t* p) {
+  return (uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) | (uint32_t{p[2]} << 8) | p[3];
+}
+
+// Bounds what stb_image's PNG decoder may allocate: it inflates all IDAT data into a buffer
+// that grows without limit, so a small file can inflate to gigabytes. The chunks are walked
+// (nothing may follow IEND), and the IDAT stream is inflated once into a fixed buffer of the
+// most a width x height PNG can need (16-bit RGBA, interlaced: 8 bytes per pixel plus the
+// filter bytes of 7 passes); more is refused.
+bool check_png_bounds(const std::vector<uint8_t>& d, int width, int height, std::string* why) {
+  std::vector<uint8_t> idat;
+  std::size_t pos = 8;
+  bool ended = false;
+  while (!ended) {
+    if (d.size() - pos < 12) {
+      *why = "truncated PNG chunk";
+      return false;
+    }
+    const uint32_t len = be32(&d[pos]);
+    if (len > d.size() - pos - 12) {
+      *why = "truncated PNG chunk";
+      return false;
+    }
+    const uint8_t* type = &d[pos + 4];
+    if (std::memcmp(type, "IDAT", 4) == 0) idat.insert(idat.end(), &d[pos + 8], &d[pos + 8] + len);
+    ended = std::memcmp(type, "IEND", 4) == 0;
+    pos += 12 + std::size_t{len};
+  }
+  if (pos != d.size()) {
+    *why = std::to_string(d.size() - pos) + " bytes after the PNG's end (IEND)";
     return false;
   }
+  const std::size_t most = static_cast<std::size_t>(height) * (7 + std::size_t(width) * 8) + 64;
+  std::vector<char> out(most + 1);
+  const int got = stbi_zlib_decode_buffer(out.data(), static_cast<int>(out.size()),
+                                          reinterpret_cast<const char*>(idat.data()),
+                                          static_cast<int>(idat.size()));
+  if (got < 0 || static_cast<std::size_t>(got) > most) {
+    *why = "PNG image data is corrupt or inflates beyond " + std::to_string(width) + "x" +
+           std::to_string(height) + " pixels";
+    return false;
+  }
+  return true;
+}
+
+const char* channels_name(int channels) {
+  return channels == 1 ? "grayscale" : channels == 2 ? "grayscale+alpha" : "RGBA";
+}
+
+}  // namespace
+
+bool load_rgb_image(const std::string& path, int want_width, int want_height, Image* out,
+                    std::string* error) {
+  std::vector<uint8_t> data;
+  if (!read_file(path, &data, error, kImageLimit)) return false;
+  const bool png = is_png(data);
+  if (!png && !is_jpeg(data)) {
+    *error = path + ": not a readable image (not a PNG or JPEG file)";
+    return false;
+  }
+  // The header first: the size and channels are checked before anything is decoded.
+  const int bytes = static_cast<int>(data.size());
   int w = 0, h = 0, channels = 0;
-  if (!stbi_info_from_file(f, &w, &h, &channels)) {
-    std::fclose(f);
+  if (!stbi_info_from_memory(data.data(), bytes, &w, &h, &channels)) {
     *error = path + ": not a readable image (" + stbi_failure_reason() + ")";
     return false;
   }
+  if ((want_width > 0 && w != want_width) || (want_height > 0 && h != want_height)) {
+    *error = path + ": image is " + std::to_string(w) + "x" + std::to_string(h) + ", expected " +
+             std::to_string(want_width) + "x" + std::to_string(want_height);
+    return false;
+  }
   if (channels != 3) {
-    std::fclose(f);
-    const char* what = channels == 1 ? "grayscale" : channels == 2 ? "grayscale+alpha"
-                                                                   : "RGBA";
-    *error = path + ": image is " + what + " (" + std::to_string(channels) +
+    *error = path + ": image is " + channels_name(channels) + " (" + std::to_string(channels) +
              " channels), expected RGB (3 channels)";
     return false;
   }
-  uint8_t* data = stbi_load_from_file(f, &w, &h, &channels, 3);
-  std::fclose(f);
-  if (!data) {
+  std::string why;
+  if (png && !check_png_bounds(data, w, h, &why)) {
+    *error = path + ": " + why;
+    return false;
+  }
+  int dw = 0, dh = 0, dc = 0;
+  uint8_t* pixels = stbi_load_from_memory(data.data(), bytes, &dw, &dh, &dc, 3);
+  if (!pixels) {
     *error = path + ": cannot decode image (" + stbi_failure_reason() + ")";
+    return false;
+  }
+  if (dw != w || dh != h) {  // the header and the decoder disagree
+    stbi_image_free(pixels);
+    *error = path + ": cannot decode image (inconsistent size)";
     return false;
   }
   out->width = w;
   out->height = h;
   out->channels = 3;
-  out->pixels.assign(data, data + static_cast<std::size_t>(w) * h * 3);
-  stbi_image_free(data);
+  out->pixels.assign(pixels, pixels + static_cast<std::size_t>(w) * h * 3);
+  stbi_image_free(pixels);
   return true;
 }
 
 bool load_frame_image(const std::string& path, Image* out, std::string* error) {
-  if (!load_rgb_image(path, out, error)) return false;
-  if (out->width != lwit::kW || out->height != lwit::kH) {
-    *error = path + ": image is " + std::to_string(out->width) + "x" + std::to_string(out->height) +
-             ", expected " + std::to_string(lwit::kW) + "x" + std::to_string(lwit::kH);
-    return false;
-  }
-  return true;
+  return load_rgb_image(path, lwit::kW, lwit::kH, out, error);
 }
+
+namespace {
+
+void append_bytes(void* context, void* data, int size) {
+  auto* out = static_cast<std::vector<uint8_t>*>(context);
+  const uint8_t* p = static_cast<const uint8_t*>(data);
+  out->insert(out->end(), p, p + size);
+}
+
+}  // namespace
 
 bool write_png(const std::string& path, const Image& image, std::string* error) {
   if (image.channels < 1 || image.channels > 4 || image.width <= 0 || image.height <= 0 ||
@@ -57,12 +141,13 @@ bool write_png(const std::string& path, const Image& image, std::string* error) 
     *error = path + ": invalid image to write";
     return false;
   }
-  if (!stbi_write_png(path.c_str(), image.width, image.height, image.channels, image.pixels.data(),
-                      image.width * image.channels)) {
-    *error = path + ": cannot write PNG";
+  std::vector<uint8_t> png;
+  if (!stbi_write_png_to_func(append_bytes, &png, image.width, image.height, image.channels,
+                              image.pixels.data(), image.width * image.channels)) {
+    *error = path + ": cannot encode PNG";
     return false;
   }
-  return true;
+  return write_file(path, png.data(), png.size(), error);
 }
 
 }  // namespace lwit_io

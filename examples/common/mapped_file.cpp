@@ -1,5 +1,7 @@
 #include "mapped_file.h"
 
+#include "file_util.h"
+
 #include <fcntl.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
@@ -20,14 +22,12 @@ void MappedFile::close() {
 
 bool MappedFile::open(const std::string& path, std::string* error) {
   close();
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) {
-    *error = path + ": cannot open: " + std::strerror(errno);
-    return false;
-  }
+  // A regular file only, opened so that a FIFO or a device can never block (file_util.h).
+  const int fd = open_regular_file(path, kMappedFileLimit, error);
+  if (fd < 0) return false;
   struct stat st;
-  if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-    *error = path + ": not a regular file";
+  if (fstat(fd, &st) != 0) {
+    *error = path + ": cannot stat: " + std::strerror(errno);
     ::close(fd);
     return false;
   }

@@ -32,6 +32,14 @@ void fill(Image* img, int x0, int y0, int x1, int y1, const uint8_t rgb[3]) {
   }
 }
 
+// v as a pixel coordinate clamped to [-2, size + 2] (any float, NaN and infinities
+// included, without an out-of-range conversion).
+int pixel(float v, int size) {
+  if (!(v > -2.0f)) return -2;
+  if (!(v < static_cast<float>(size + 2))) return size + 2;
+  return static_cast<int>(v);
+}
+
 // Text at 2x scale (1x when that does not fit): stb_easy_font emits axis-aligned quads
 // of one font pixel.
 void draw_text(Image* img, int x, int y, const std::string& text) {
@@ -75,8 +83,8 @@ Image overlay_picture(const Image& center, const uint8_t* mask, const float box[
     }
   }
   // A 2-pixel box (clamped to the frame).
-  const int x0 = static_cast<int>(std::floor(box[0])), y0 = static_cast<int>(std::floor(box[1]));
-  const int x1 = static_cast<int>(std::ceil(box[2])), y1 = static_cast<int>(std::ceil(box[3]));
+  const int x0 = pixel(std::floor(box[0]), img.width), y0 = pixel(std::floor(box[1]), img.height);
+  const int x1 = pixel(std::ceil(box[2]), img.width), y1 = pixel(std::ceil(box[3]), img.height);
   fill(&img, x0 - 1, y0 - 1, x1 + 1, y0 + 1, kBox);
   fill(&img, x0 - 1, y1 - 1, x1 + 1, y1 + 1, kBox);
   fill(&img, x0 - 1, y0 - 1, x0 + 1, y1 + 1, kBox);

@@ -1,7 +1,6 @@
 #include "run_outputs.h"
 
-#include <cerrno>
-#include <cstring>
+#include <cstdio>
 
 #include "episode.h"
 #include "file_util.h"
@@ -11,42 +10,24 @@
 namespace lwit_run {
 namespace {
 
-bool write_line(FILE* f, const std::string& line, const std::string& path, std::string* error) {
-  if (std::fputs(line.c_str(), f) < 0 || std::fputc('\n', f) == EOF) {
-    *error = path + ": write error: " + std::strerror(errno);
-    return false;
-  }
-  return true;
+// One whole line per write().
+bool write_line(lwit_io::OutputFile* f, const std::string& line, std::string* error) {
+  const std::string whole = line + "\n";
+  return f->write(whole.data(), whole.size(), error);
 }
 
 }  // namespace
 
-RunOutputs::~RunOutputs() {
-  std::string ignored;
-  close(&ignored);
-}
-
 bool RunOutputs::open(const std::string& out_dir, std::string* error) {
   dir_ = out_dir;
   if (dir_.empty()) return true;
-  if (!lwit_io::make_dirs(dir_, error)) return false;
-  const std::string trace = lwit_io::join_path(dir_, "trace.jsonl");
-  const std::string dets = lwit_io::join_path(dir_, "detections.jsonl");
-  trace_ = std::fopen(trace.c_str(), "w");
-  if (!trace_) {
-    *error = trace + ": cannot create: " + std::strerror(errno);
-    return false;
-  }
-  detections_ = std::fopen(dets.c_str(), "w");
-  if (!detections_) {
-    *error = dets + ": cannot create: " + std::strerror(errno);
-    return false;
-  }
-  return true;
+  return lwit_io::make_dirs(dir_, error) &&
+         trace_.open(lwit_io::join_path(dir_, "trace.jsonl"), error) &&
+         detections_.open(lwit_io::join_path(dir_, "detections.jsonl"), error);
 }
 
 bool RunOutputs::write_detections(int frame, const lwit::ViewDetections* views, std::string* error) {
-  if (!detections_) return true;
+  if (!detections_.is_open()) return true;
   for (int k = 0; k < lwit::kK; ++k) {
     lwit_io::JsonWriter w;
     w.begin_object().key("frame").value(frame).key("view").value(lwit_io::kViewNames[k]);
@@ -56,9 +37,7 @@ bool RunOutputs::write_detections(int frame, const lwit::ViewDetections* views, 
       w.key("label").value(views[k].labels[n]).key("score").value(views[k].scores[n]).end_object();
     }
     w.end_array().end_object();
-    if (!write_line(detections_, w.str(), lwit_io::join_path(dir_, "detections.jsonl"), error)) {
-      return false;
-    }
+    if (!write_line(&detections_, w.str(), error)) return false;
   }
   return true;
 }
@@ -66,7 +45,7 @@ bool RunOutputs::write_detections(int frame, const lwit::ViewDetections* views, 
 bool RunOutputs::write_step(int frame, const lwit::AgentStepResult& r, const Names& names,
                             const lwit_io::Image* center, std::string* mask_png, std::string* error) {
   mask_png->clear();
-  if (!trace_) return true;
+  if (!trace_.is_open()) return true;
   const lwit::PolicyStepResult& p = *r.policy;
   for (int i = 0; i < p.timestep_count; ++i) {
     const lwit::PolicyTimestep& ts = p.timesteps[i];
@@ -112,21 +91,23 @@ bool RunOutputs::write_step(int frame, const lwit::AgentStepResult& r, const Nam
       w.value(rel_mask);
     }
     w.end_object();
-    if (!write_line(trace_, w.str(), lwit_io::join_path(dir_, "trace.jsonl"), error)) return false;
+    if (!write_line(&trace_, w.str(), error)) return false;
   }
   return true;
 }
 
-bool RunOutputs::close(std::string* error) {
-  bool ok = true;
-  for (FILE** f : {&trace_, &detections_}) {
-    if (*f && std::fclose(*f) != 0 && ok) {
-      *error = dir_ + ": cannot finish writing: " + std::strerror(errno);
-      ok = false;
+bool RunOutputs::finish(bool complete, std::string* error) {
+  for (lwit_io::OutputFile* f : {&trace_, &detections_}) {
+    if (!f->is_open()) continue;
+    if (complete) {
+      if (!f->commit(error)) return false;
+      continue;
     }
-    *f = nullptr;
+    if (!lwit_io::remove_file(f->path(), error) || !f->commit_as(f->path() + ".partial", error)) {
+      return false;
+    }
   }
-  return ok;
+  return true;
 }
 
 }  // namespace lwit_run

@@ -1,11 +1,18 @@
 // What lwit-run writes to OUT_DIR (SPEC section 6): trace.jsonl (one object per policy
 // timestep), detections.jsonl (one object per frame and view), and per manipulation a
 // mask PNG and an overlay PNG of the center view.
+//
+// Every write is checked. The PNGs are written whole under a temporary name and renamed;
+// the two .jsonl files are written one whole line per write() under temporary names, and
+// renamed by finish(): to trace.jsonl and detections.jsonl when the run completed, else to
+// trace.jsonl.partial and detections.jsonl.partial (the lines of the frames that ran; a
+// trace.jsonl left by an earlier run is removed, as it would not match the new pictures).
+// An existing symbolic link at an output path is refused, never followed.
 #pragma once
 
-#include <cstdio>
 #include <string>
 
+#include "file_util.h"
 #include "image_io.h"
 #include "lwit/agent.h"
 #include "lwit/model_file.h"
@@ -21,7 +28,6 @@ struct Names {
 
 class RunOutputs {
  public:
-  ~RunOutputs();
   // out_dir empty: nothing is written (stdout only).
   bool open(const std::string& out_dir, std::string* error);
 
@@ -34,13 +40,14 @@ class RunOutputs {
   bool write_step(int frame, const lwit::AgentStepResult& r, const Names& names,
                   const lwit_io::Image* center, std::string* mask_png, std::string* error);
 
-  bool close(std::string* error);
+  // Renames the .jsonl files into place (see above): complete = the run ended normally.
+  bool finish(bool complete, std::string* error);
   bool enabled() const { return !dir_.empty(); }
 
  private:
   std::string dir_;
-  FILE* trace_ = nullptr;
-  FILE* detections_ = nullptr;
+  lwit_io::OutputFile trace_;
+  lwit_io::OutputFile detections_;
 };
 
 }  // namespace lwit_run

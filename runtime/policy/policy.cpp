@@ -3,6 +3,7 @@
 // episode (COMPLETE advances m and reruns on the same detections).
 #include "lwit/policy.h"
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 
@@ -21,6 +22,44 @@ namespace lwit {
 namespace {
 
 constexpr int kIdsPerText = kTMax + 1;  // tokens + <<goal>>
+
+// The caller's detections (step_detections) may hold anything: refuses what would give
+// non-finite or meaningless probabilities (detector outputs are always within these).
+Status check_views(const ViewDetections* views) {
+  for (int k = 0; k < kK; ++k) {
+    const ViewDetections& v = views[k];
+    if (v.count < 0 || v.count > kN) {
+      return Status::Error(StatusCode::kBadInput, "view %d: %d detections, expected 0..%d", k,
+                           v.count, kN);
+    }
+    for (int n = 0; n < v.count; ++n) {
+      if (v.labels[n] < 1 || v.labels[n] >= kC) {
+        return Status::Error(StatusCode::kBadInput, "view %d detection %d: label %d, expected 1..%d",
+                             k, n, static_cast<int>(v.labels[n]), kC - 1);
+      }
+      if (!(v.scores[n] >= 0.0f && v.scores[n] <= 1.0f)) {
+        return Status::Error(StatusCode::kBadInput, "view %d detection %d: score %g, expected 0..1",
+                             k, n, static_cast<double>(v.scores[n]));
+      }
+      for (int c = 0; c < 4; ++c) {
+        if (!(std::fabs(v.boxes[n][c]) <= kMaxDetectionBoxCoordinate)) {
+          return Status::Error(StatusCode::kBadInput, "view %d detection %d: box coordinate %g, "
+                               "expected finite, |x| <= %g", k, n, static_cast<double>(v.boxes[n][c]),
+                               static_cast<double>(kMaxDetectionBoxCoordinate));
+        }
+      }
+      for (int f = 0; f < kF; ++f) {
+        if (!(std::fabs(v.features[n][f]) <= kMaxDetectionFeature)) {
+          return Status::Error(StatusCode::kBadInput, "view %d detection %d: feature %d is %g, "
+                               "expected finite, |x| <= %g", k, n, f,
+                               static_cast<double>(v.features[n][f]),
+                               static_cast<double>(kMaxDetectionFeature));
+        }
+      }
+    }
+  }
+  return Status::Ok();
+}
 
 // What begin_episode() and step() take from the workspace (every allocation may lose up to
 // kAlignment bytes to alignment), checked against the public constant.
@@ -107,12 +146,7 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
   }
   if (!state_.active) return Status::Error(StatusCode::kInvalidArgument, "policy step: no episode begun");
   if (state_.done) return Status::Error(StatusCode::kEpisodeDone, "policy step: the episode is done");
-  for (int k = 0; k < kK; ++k) {
-    if (views[k].count < 0 || views[k].count > kN) {
-      return Status::Error(StatusCode::kBadInput, "view %d: %d detections, expected 0..%d", k,
-                           views[k].count, kN);
-    }
-  }
+  LWIT_RETURN_IF_ERROR(check_views(views));
 
   Arena arena(workspace, workspace_bytes);
   float* gates = arena.alloc<float>(4 * kD);

@@ -30,7 +30,8 @@ class Checker:
     def __init__(self, exe):
         self.exe, self.failures, self.count = exe, [], 0
 
-    def expect_error(self, name, args, code, *needles):
+    def expect_error(self, name, args, code, *needles, stdout_lines=0):
+        """stdout_lines: the actions printed before the error (frames are checked when used)."""
         self.count += 1
         p = lwit_run(self.exe, *args)
         lines = p.stderr.splitlines()
@@ -42,8 +43,9 @@ class Checker:
         for n in needles:
             if n not in p.stderr:
                 problems.append(f"stderr lacks {n!r}")
-        if p.stdout:
-            problems.append(f"stdout not empty: {p.stdout[:200]!r}")
+        if len(p.stdout.splitlines()) != stdout_lines:
+            problems.append(f"{len(p.stdout.splitlines())} stdout lines, expected {stdout_lines}: "
+                            f"{p.stdout[:200]!r}")
         status = "FAIL" if problems else "ok"
         print(f"{status} {name}: exit {p.returncode}: {p.stderr.strip()}")
         for q in problems:
@@ -142,7 +144,8 @@ def main():
         p = d / f"{spec['frames'][1]['detections']['up']}.features.npy"
         p.write_bytes(p.read_bytes()[:-100])
     ep = episode_copy(fixture, work / "bad_npy", truncated_npy)
-    c.expect_error("truncated .npy", ["--model", model, "--episode", ep], 1, "features.npy", "truncated data")
+    c.expect_error("truncated .npy in frame 1", ["--model", model, "--episode", ep], 1, "features.npy",
+                   "truncated data", stdout_lines=1)
 
     def too_many(spec, d):
         prefix = d / spec["frames"][0]["detections"]["right"]
@@ -182,7 +185,11 @@ def main():
     ep = image_episode(work / "images")
     c.expect_error("images with a policy-only model", ["--model", model, "--episode", ep], 1,
                    "has no detector")
-    ep = image_episode(work / "small_image", size=(200, 300))
+    # A detections frame may name a center image (for the overlay): it is checked too.
+    def with_center(spec, d):
+        spec["frames"][0]["center"] = "center.png"
+        (d / "center.png").write_bytes(png_bytes(np.full((300, 200, 3), 120, np.uint8)))
+    ep = episode_copy(fixture, work / "small_image", with_center)
     c.expect_error("wrong image size", ["--model", model, "--episode", ep], 1, "image is 200x300, expected 300x300")
     (ep / "center.png").write_bytes(b"garbage")
     c.expect_error("unreadable image", ["--model", model, "--episode", ep], 1, "center.png", "not a readable image")

@@ -5,6 +5,7 @@
 #include <doctest/doctest.h>
 
 #include <cstdlib>
+#include <cmath>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -147,6 +148,27 @@ TEST_CASE("agent errors leave it usable") {
   s = fx.agent->step_detections(bad.get(), nullptr, ex, &r);
   CHECK(s.code == lwit::StatusCode::kBadInput);
   CHECK(std::string(s.message).find("33 detections") != std::string::npos);
+  // Absurd or non-finite detections are refused (3e38 features gave NaN probabilities).
+  bad[lwit::kUp].count = e.frames[0].detections[lwit::kUp].count;
+  int view = -1;
+  for (int k = 0; k < lwit::kK && view < 0; ++k) view = bad[k].count > 0 ? k : -1;
+  REQUIRE(view >= 0);
+  struct Case { float* where; float value; const char* needle; };
+  const Case cases[] = {{&bad[view].features[0][5], 3e38f, "feature 5 is 3e+38"},
+                        {&bad[view].features[0][0], std::nanf(""), "feature 0 is nan"},
+                        {&bad[view].scores[0], 1.5f, "score 1.5"},
+                        {&bad[view].boxes[0][2], INFINITY, "box coordinate inf"}};
+  for (const Case& c : cases) {
+    const float saved = *c.where;
+    *c.where = c.value;
+    s = fx.agent->step_detections(bad.get(), nullptr, ex, &r);
+    CHECK(s.code == lwit::StatusCode::kBadInput);
+    CHECK_MESSAGE(std::string(s.message).find(c.needle) != std::string::npos, s.message);
+    *c.where = saved;
+  }
+  bad[view].labels[0] = 0;
+  s = fx.agent->step_detections(bad.get(), nullptr, ex, &r);
+  CHECK_MESSAGE(std::string(s.message).find("label 0") != std::string::npos, s.message);
   s = fx.agent->step_detections(e.frames[0].detections.get(), nullptr, ex, &r);
   CHECK_MESSAGE(s.ok(), s.message);
 

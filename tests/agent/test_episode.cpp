@@ -123,7 +123,7 @@ TEST_CASE("images: PNG round trip, and refusals naming the file") {
   CHECK_FALSE(lwit_io::load_frame_image(dir / "junk.png", &back, &error));
   CHECK(error.find(dir / "junk.png" + ": not a readable image") == 0);
   CHECK_FALSE(lwit_io::load_frame_image(dir / "none.png", &back, &error));
-  CHECK(error == dir / "none.png" + ": cannot open image");
+  CHECK(error == dir / "none.png" + ": cannot open: No such file or directory");
 }
 
 TEST_CASE("mapped file: maps contents read-only, clean errors") {
@@ -142,7 +142,7 @@ TEST_CASE("mapped file: maps contents read-only, clean errors") {
   CHECK_FALSE(f.open(dir / "empty.bin", &error));
   CHECK(error == dir / "empty.bin" + ": file is empty");
   CHECK_FALSE(f.open(dir.path, &error));
-  CHECK(error == dir.path + ": not a regular file");
+  CHECK(error == dir.path + ": not a regular file (a directory)");
 }
 
 TEST_CASE("a good image episode loads") {
@@ -219,7 +219,7 @@ TEST_CASE("episode directory errors") {
   SUBCASE("missing, unreadable and wrong-size images") {
     write_text(ej, episode_json(image_frame() + ", " + image_frame()));
     std::remove((dir / "left.png").c_str());
-    CHECK(episode_error(dir) == "frames[0].left: " + dir / "left.png" + ": cannot open image");
+    CHECK(episode_error(dir) == "frames[0].left: " + dir / "left.png" + ": cannot open: No such file or directory");
     write_text(dir / "left.png", "garbage");
     CHECK(episode_error(dir).find("frames[0].left: " + dir / "left.png" + ": not a readable image") == 0);
     write_image(dir / "left.png", 300, 299, 3);

@@ -8,6 +8,12 @@
 
 namespace lwit {
 
+// What Policy::step (and so Agent::step_detections) accepts in the valid rows; anything else
+// is refused with kBadInput: labels 1..kC-1, scores in [0, 1], box coordinates and features
+// finite and within these magnitudes (the detector's are far inside them).
+constexpr float kMaxDetectionBoxCoordinate = 1e5f;
+constexpr float kMaxDetectionFeature = 1e4f;
+
 struct ViewDetections {
   int32_t count = 0;               // 0..kN valid rows; rows >= count are padding
   float boxes[kN][4];              // x1, y1, x2, y2 in frame pixels
