@@ -22,6 +22,16 @@ if(TARGET lwit-run)
     $<TARGET_FILE:lwit-run> ${LWIT_FIXTURES_DIR}/policy/policy.lwt
     ${LWIT_FIXTURES_DIR}/policy/episodes/mixed ${LWIT_AGENT_WORK}/errors)
   set_tests_properties(test_lwit_run_errors PROPERTIES FIXTURES_REQUIRED policy_ref)
+  # lwit-run on hostile input and faults (issue 11): special files, huge inputs, image bombs,
+  # bad texts and numbers, paths out of the episode, output symlinks, failed writes, SIGINT.
+  set(LWIT_HOSTILE_ARGS)
+  if(LWIT_SANITIZE)
+    set(LWIT_HOSTILE_ARGS --sanitized)
+  endif()
+  lwit_add_pytest(test_lwit_run_hostile ${CMAKE_CURRENT_SOURCE_DIR}/check_lwit_run_hostile.py
+    $<TARGET_FILE:lwit-run> ${LWIT_FIXTURES_DIR}/policy/policy.lwt
+    ${LWIT_FIXTURES_DIR}/policy/episodes/mixed ${LWIT_AGENT_WORK}/hostile ${LWIT_HOSTILE_ARGS})
+  set_tests_properties(test_lwit_run_hostile PROPERTIES FIXTURES_REQUIRED policy_ref TIMEOUT 900)
   # The whole pipeline: lwit-run on example episodes vs torchvision + the reference policy
   # (the first two frames of two episodes: 20 views; torchvision costs a second or more per view).
   lwit_add_pytest(test_pipeline ${CMAKE_CURRENT_SOURCE_DIR}/check_pipeline.py
