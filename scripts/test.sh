@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Sets up (Debian packages), builds and runs the whole test suite through ctest.
 #   scripts/test.sh             Release build in build/
-#   scripts/test.sh --sanitize  ASan+UBSan build in build-asan/ (C++ tests only; torch
-#                               reference checks are skipped there, they run in the plain build;
-#                               reuses build/fixtures when the plain run made it)
+#   scripts/test.sh --sanitize  ASan+UBSan build in build-asan/: the C++ tests, then lwit-run
+#                               itself end to end (its error, hostile-input and BYO pipeline
+#                               checks, Python-driven). The other torch reference checks are
+#                               skipped there, they run in the plain build; reuses build/fixtures
+#                               when the plain run made it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
@@ -15,8 +17,10 @@ if [ "${1:-}" = "--sanitize" ]; then
   cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLWIT_SANITIZE=ON -DLWIT_BUILD_BENCH=OFF "${fixtures[@]}"
   cmake --build build-asan -j "$jobs"
   cd build-asan
-  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
-    ctest --output-on-failure -j "$jobs" -LE "python|parity|slow"
+  export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+  ctest --output-on-failure -j "$jobs" -LE "python|parity|slow"
+  # lwit-run under the sanitizers: any report aborts it, which its checks see as a failure.
+  ctest --output-on-failure -j "$jobs" -R "^test_lwit_run_(errors|hostile|byo)$"
 else
   cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
   cmake --build build -j "$jobs"

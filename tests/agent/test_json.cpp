@@ -6,6 +6,7 @@
 #include <string>
 
 #include "json.h"
+#include "text.h"
 
 namespace {
 
@@ -130,4 +131,15 @@ TEST_CASE("memory is a small factor of the text, and the duplicate-key check is 
   CHECK(doc.root().size() == 200000);
   CHECK(doc.root().find("k199999").valid());
   CHECK(parse_error(dup).find("duplicate key \"k123\"") != std::string::npos);
+}
+
+TEST_CASE("text: UTF-8 validity and one-line escaping") {
+  CHECK(lwit_io::is_valid_utf8("plain \xc3\xa9 \xe2\x82\xac \xf0\x9f\x98\x80"));
+  CHECK_FALSE(lwit_io::is_valid_utf8("\xc3"));
+  CHECK_FALSE(lwit_io::is_valid_utf8("\xc1\xbf"));          // overlong
+  CHECK_FALSE(lwit_io::is_valid_utf8("\xed\xbf\xbf"));      // surrogate
+  CHECK_FALSE(lwit_io::is_valid_utf8("\xf5\x80\x80\x80"));  // above U+10FFFF
+  CHECK(lwit_io::escape_for_line("a\nb\tc\\d\x1b[0m\x7f") == "a\\nb\\tc\\\\d\\x1b[0m\\x7f");
+  CHECK(lwit_io::escape_for_line("\xc2\x85|\xe2\x80\xa8|\xff|\xc3\xa9") == "\\u{0085}|\\u{2028}|\\xff|\xc3\xa9");
+  CHECK(lwit_io::quoted(std::string("k\0y", 3)) == "'k\\x00y'");
 }
