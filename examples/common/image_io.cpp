@@ -71,10 +71,8 @@ const char* channels_name(int channels) {
 
 }  // namespace
 
-bool load_rgb_image(const std::string& path, int want_width, int want_height, Image* out,
-                    std::string* error) {
-  std::vector<uint8_t> data;
-  if (!read_file(path, &data, error, kImageLimit)) return false;
+bool decode_rgb_image(const std::vector<uint8_t>& data, const std::string& path, int want_width,
+                      int want_height, Image* out, std::string* error) {
   const bool png = is_png(data);
   if (!png && !is_jpeg(data)) {
     *error = path + ": not a readable image (not a PNG or JPEG file)";
@@ -119,6 +117,13 @@ bool load_rgb_image(const std::string& path, int want_width, int want_height, Im
   out->pixels.assign(pixels, pixels + static_cast<std::size_t>(w) * h * 3);
   stbi_image_free(pixels);
   return true;
+}
+
+bool load_rgb_image(const std::string& path, int want_width, int want_height, Image* out,
+                    std::string* error) {
+  std::vector<uint8_t> data;
+  return read_file(path, &data, error, kImageLimit) &&
+         decode_rgb_image(data, path, want_width, want_height, out, error);
 }
 
 bool load_frame_image(const std::string& path, Image* out, std::string* error) {

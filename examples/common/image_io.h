@@ -22,6 +22,9 @@ struct Image {
 // and what is wrong.
 bool load_rgb_image(const std::string& path, int want_width, int want_height, Image* out,
                     std::string* error);
+// The same checks and decoding of a file already in memory (path names it in messages).
+bool decode_rgb_image(const std::vector<uint8_t>& data, const std::string& path, int want_width,
+                      int want_height, Image* out, std::string* error);
 
 // A frame image: load_rgb_image of exactly 300 x 300 (kW x kH).
 bool load_frame_image(const std::string& path, Image* out, std::string* error);

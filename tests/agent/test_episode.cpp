@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -320,4 +321,9 @@ TEST_CASE("overlay and mask pictures") {
   const lwit_io::Image b = lwit_io::overlay_picture(center, nullptr, outside, "");
   CHECK(b.pixels[(125 * 300 + 150) * 3] == 100);
   CHECK(b.pixels[(280 * 300 + 150) * 3 + 2] == 0);   // top edge drawn, the rest off-frame
+  // Huge, infinite and NaN coordinates are clamped (they were float-to-int overflows).
+  const float huge[4] = {-3e38f, std::nanf(""), INFINITY, 3e38f};
+  const lwit_io::Image h = lwit_io::overlay_picture(center, nullptr, huge, "");
+  CHECK(h.pixels.size() == center.pixels.size());
+  CHECK(h.pixels[(150 * 300 + 150) * 3] == 100);  // every edge is off the frame
 }
