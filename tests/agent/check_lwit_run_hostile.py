@@ -285,6 +285,13 @@ def check_outputs(c, run, fixture, work):
     c.report("the symlink's target is untouched",
              [] if target.read_text() == "keep me\n" else ["target was written"], "")
 
+    # stdout on a full device: an error, not a silent exit 0.
+    with open("/dev/full", "w") as full_device:
+        q = subprocess.run([str(c.exe), *map(str, run), ep], stdout=full_device, stderr=subprocess.PIPE,
+                           text=True, timeout=120)
+    c.report("stdout on /dev/full", [] if q.returncode == 1 and len(q.stderr.splitlines()) == 1 and
+             "stdout: write error" in q.stderr else [f"exit {q.returncode}: {q.stderr!r}"], q.stderr.strip())
+
     # A full disk (RLIMIT_FSIZE: writes fail with EFBIG): one line, exit 1, no complete-looking file.
     full = work / "full_out"
     for name in ("trace.jsonl", "detections.jsonl"):
