@@ -35,7 +35,8 @@ Status MappedModel::open(const char* path) {
   close();
   if (!path || !*path) return Status::Error(StatusCode::kInvalidArgument, "model path is null or empty");
 #if LWIT_HAVE_MMAP
-  const int fd = ::open(path, O_RDONLY | O_CLOEXEC);
+  // O_NONBLOCK: a FIFO at the path must not block the open (it is then refused as not regular).
+  const int fd = ::open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
   if (fd < 0) return Status::Error(StatusCode::kInvalidArgument, "%s: cannot open: %s", path, std::strerror(errno));
   struct stat st;
   if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
