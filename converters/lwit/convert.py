@@ -2,12 +2,11 @@
 (weights/FORMAT.md). SPEC section 6."""
 import argparse
 import os
+import signal
+import stat
 import sys
+import tempfile
 import time
-
-from . import checkpoints, lwt_format
-from .detector import detector_layouts, detector_tensors, winograd_f4_tensors
-from .policy import policy_tensors, vocab_size
 
 DESCRIPTION = """Convert a Mask R-CNN R50-FPN detector checkpoint (torchvision, either key-name
 style, BatchNorm2d or FrozenBatchNorm2d) and an LWIT policy checkpoint into one lwit weight
@@ -23,25 +22,42 @@ weights per call (same results, bit for bit; ~17 ms more CPU per view, measured 
 issue: it is not implemented yet and is refused."""
 
 
+class _Once(argparse.Action):
+    """Stores like "store" (nargs given) or "store_const" (nargs=0), and refuses an option
+    given twice (under any of its spellings or abbreviations) instead of keeping the last."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        given = getattr(namespace, "_given", None)
+        if given is None:
+            given = set()
+            setattr(namespace, "_given", given)
+        if self.dest in given:
+            parser.error(f"{'/'.join(self.option_strings)} given twice")
+        given.add(self.dest)
+        setattr(namespace, self.dest, self.const if self.nargs == 0 else values)
+
+
 def parse_args(argv):
     p = argparse.ArgumentParser(prog="lwit-convert", description=DESCRIPTION, epilog=EPILOG)
-    p.add_argument("--detector", required=True, metavar="DET.pth",
+    p.register("action", "once", _Once)
+    p.add_argument("--detector", action="once", required=True, metavar="DET.pth",
                    help="torchvision maskrcnn_resnet50_fpn checkpoint (num_classes=119)")
-    p.add_argument("--policy", required=True, metavar="POLICY.pth",
+    p.add_argument("--policy", action="once", required=True, metavar="POLICY.pth",
                    help="LWIT policy state_dict (SPEC section 3 names), may hold 'vocab'")
-    p.add_argument("--vocab", metavar="VOCAB.txt",
+    p.add_argument("--vocab", action="once", metavar="VOCAB.txt",
                    help="vocabulary, one word per line (default: the policy checkpoint's 'vocab')")
-    p.add_argument("--bn-eps", type=float, default=1e-5, metavar="X",
+    p.add_argument("--bn-eps", action="once", type=float, default=1e-5, metavar="X",
                    help="BatchNorm eps used when folding (default 1e-5; 0 for checkpoints "
                         "trained with torchvision <= 0.7, e.g. the public ALFRED/MOCA detectors)")
-    p.add_argument("--no-winograd-weights", dest="winograd_weights", action="store_false",
+    p.add_argument("--no-winograd-weights", dest="winograd_weights", action="once", nargs=0,
+                   const=False, default=True,
                    help="leave out the pre-transformed Winograd weights (~84 MB smaller file; "
                         "the runtime then transforms them per call, same results)")
-    p.add_argument("--quantize", choices=["int8"],
+    p.add_argument("--quantize", action="once", choices=["int8"],
                    help="int8 weights and activations: NOT IMPLEMENTED YET (a later issue)")
-    p.add_argument("--calibration", nargs="+", metavar="EPISODE_DIR",
+    p.add_argument("--calibration", action="once", nargs="+", metavar="EPISODE_DIR",
                    help="episodes whose frames calibrate the int8 activation scales")
-    p.add_argument("-o", "--output", required=True, metavar="MODEL.lwt", help="the file to write")
+    p.add_argument("-o", "--output", action="once", required=True, metavar="MODEL.lwt", help="the file to write")
     return p.parse_args(argv)
 
 
@@ -76,6 +92,67 @@ def check_vocab(words, what, rows):
         raise ValueError(f"{what}: {len(words)} words, but policy emb_word.weight has {rows} rows")
 
 
+class Output:
+    """The file -o names, written as a temporary file in its directory and renamed over it
+    once complete: a failed or interrupted conversion leaves whatever was at -o (which may
+    not be ours) as it was, and never a partial model under that name."""
+
+    def __init__(self, path):
+        self.path = str(path)
+        self.temp = None
+        if not self.path or self.path.endswith(os.sep):
+            raise ValueError(f"-o {self.path!r}: not a file name")
+        directory = os.path.dirname(self.path) or "."
+        if not os.path.isdir(directory):
+            raise ValueError(f"cannot write {self.path}: directory {directory} does not exist")
+        self.mode = 0o666 & ~_umask()
+        try:
+            st = os.lstat(self.path)
+        except FileNotFoundError:
+            st = None
+        except OSError as e:
+            raise ValueError(f"cannot write {self.path}: {e.strerror}")
+        if st is not None:
+            if stat.S_ISDIR(st.st_mode):
+                raise ValueError(f"cannot write {self.path}: it is a directory")
+            if not (stat.S_ISREG(st.st_mode) or stat.S_ISLNK(st.st_mode)):
+                raise ValueError(f"cannot write {self.path}: not a regular file")
+            if stat.S_ISREG(st.st_mode):
+                if not os.access(self.path, os.W_OK):
+                    raise ValueError(f"cannot write {self.path}: permission denied")
+                self.mode = stat.S_IMODE(st.st_mode)
+        try:
+            fd, self.temp = tempfile.mkstemp(dir=directory, prefix=f".{os.path.basename(self.path)}.",
+                                             suffix=".tmp")
+            os.close(fd)
+        except OSError as e:
+            raise ValueError(f"cannot write {self.path}: {e.strerror}")
+
+    def commit(self):
+        try:
+            with open(self.temp, "rb+") as f:
+                os.fsync(f.fileno())  # the data is on disk before the name points at it
+            os.chmod(self.temp, self.mode)
+            os.replace(self.temp, self.path)  # a symlink at -o is replaced, not followed
+        except OSError as e:
+            raise ValueError(f"cannot write {self.path}: {e.strerror}")
+        self.temp = None
+
+    def discard(self):
+        if self.temp is not None:
+            try:
+                os.remove(self.temp)
+            except OSError:
+                pass
+            self.temp = None
+
+
+def _umask():
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def convert(args, log):
     if args.quantize:
         raise ValueError("--quantize int8 is not implemented yet (int8 conversion is a later "
@@ -85,6 +162,23 @@ def convert(args, log):
 
     if not args.bn_eps >= 0.0:
         raise ValueError(f"--bn-eps {args.bn_eps}: must be >= 0")
+
+    # The output first: a missing or unwritable place is reported before any work, by
+    # creating the temporary file the model is written to (renamed over -o on success).
+    output = Output(args.output)
+    try:
+        convert_into(args, output, log)
+    except BaseException:
+        output.discard()
+        raise
+
+
+def convert_into(args, output, log):
+    # Imported here, not at the top: torch takes seconds to import, and usage and -o errors
+    # come before that.
+    from . import checkpoints, lwt_format
+    from .detector import detector_layouts, detector_tensors, winograd_f4_tensors
+    from .policy import policy_tensors, vocab_size
 
     # The policy first: it is the smaller file, and the vocabulary errors are found early.
     t0 = time.time()
@@ -127,13 +221,22 @@ def convert(args, log):
         + (f"{winograd} Winograd F(4,3) companions as layout {lwt_format.LAYOUT_WINOGRAD_F4}"
            if winograd else "no Winograd companions (--no-winograd-weights)"))
     try:
-        nbytes = lwt_format.write_lwt(args.output, meta, tensors, layouts=layouts, progress=progress)
+        nbytes = lwt_format.write_lwt(output.temp, meta, tensors, layouts=layouts, progress=progress)
     except OSError as e:
-        if os.path.isfile(args.output):
-            os.remove(args.output)  # no half-written file
         raise ValueError(f"cannot write {args.output}: {e.strerror}")
+    output.commit()
     log(f"wrote {args.output}: {nbytes} bytes ({nbytes / 2**20:.1f} MiB), {len(tensors)} tensors, "
         f"V={len(vocab)}, bn_eps={args.bn_eps:g}, fp32, in {time.time() - t0:.1f} s")
+
+
+class _Terminated(Exception):
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _terminate(signum, frame):
+    raise _Terminated(signum)
 
 
 def main(argv=None):
@@ -141,9 +244,19 @@ def main(argv=None):
 
     def log(msg):
         print(msg, flush=True)
+    # SIGTERM unwinds like SIGINT, so that the temporary output is removed.
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         convert(args, log)
     except ValueError as e:
         print(f"lwit-convert: error: {e}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print("lwit-convert: interrupted: no model written", file=sys.stderr)
+        return 128 + signal.SIGINT
+    except _Terminated as e:
+        print("lwit-convert: terminated: no model written", file=sys.stderr)
+        return 128 + e.signum
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     return 0

@@ -21,6 +21,7 @@ lwit_add_pytest(converter_layouts ${CMAKE_CURRENT_SOURCE_DIR}/test_lwt_layouts.p
 lwit_add_pytest(converter_policy ${CMAKE_CURRENT_SOURCE_DIR}/test_convert_policy.py)
 lwit_add_pytest(converter_detector ${CMAKE_CURRENT_SOURCE_DIR}/test_convert_detector.py)
 set_tests_properties(converter_detector PROPERTIES FIXTURES_REQUIRED detector_ref)
+lwit_add_pytest(converter_safety ${CMAKE_CURRENT_SOURCE_DIR}/test_convert_safety.py)
 lwit_add_pytest(converter_cli ${CMAKE_CURRENT_SOURCE_DIR}/test_convert_cli.py)
 set_tests_properties(converter_cli PROPERTIES FIXTURES_REQUIRED model_ref)
 lwit_add_pytest(detector_fixture_conditioning ${CMAKE_CURRENT_SOURCE_DIR}/test_detector_fixture_conditioning.py)

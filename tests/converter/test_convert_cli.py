@@ -1,6 +1,7 @@
 """lwit-convert end to end (fixture model_ref): the fixture's model.lwt read back against
 its checkpoints, a conversion of the other checkpoint styles, and the CLI's refusals."""
 import os
+import resource
 import subprocess
 import tempfile
 import unittest
@@ -11,6 +12,7 @@ import torch
 
 from lwit import detector as det
 from lwit import lwt_format, sizes
+from test_convert_safety import MakesMarker
 
 FIX = Path(os.environ["LWIT_FIXTURES_DIR"]) / "model"
 TMP_ROOT = os.environ.get("LWIT_BUILD_DIR")
@@ -23,14 +25,15 @@ _CHECKPOINTS = {}
 def fixture_checkpoints():
     """(detector state_dict, policy state_dict, vocab) of the model fixture, read once."""
     if not _CHECKPOINTS:
-        _CHECKPOINTS["det"] = torch.load(FIX / "detector.pth")
-        _CHECKPOINTS["pol"] = torch.load(FIX / "policy.pth")
+        _CHECKPOINTS["det"] = torch.load(FIX / "detector.pth", weights_only=True)
+        _CHECKPOINTS["pol"] = torch.load(FIX / "policy.pth", weights_only=True)
         _CHECKPOINTS["vocab"] = (FIX / "vocab.txt").read_text(encoding="utf-8").splitlines()
     return _CHECKPOINTS["det"], _CHECKPOINTS["pol"], _CHECKPOINTS["vocab"]
 
 
-def run(*args):
-    return subprocess.run([str(CONVERTER), *map(str, args)], capture_output=True, text=True)
+def run(*args, preexec_fn=None):
+    return subprocess.run([str(CONVERTER), *map(str, args)], capture_output=True, text=True,
+                          preexec_fn=preexec_fn)
 
 
 def strings(tensors, name):
@@ -182,9 +185,16 @@ class CliTest(unittest.TestCase):
         det_sd = {"module." + renames.get(k, k): v for k, v in frozen.state_dict().items()}
         det_path = self.save("det_old.pth", {"model": det_sd, "epoch": 12})
         pol_path = self.save("pol_wrapped.pth", {"state_dict": self.pol_sd, "vocab": self.vocab})
+        # -o is a symlink: it is replaced by the model, and the file it pointed at is untouched.
+        victim = self.dir / "victim"
+        victim.write_bytes(b"not ours")
         out = self.dir / "other.lwt"
+        out.symlink_to(victim)
         r = run("--detector", det_path, "--policy", pol_path, "--bn-eps", "0", "--no-winograd-weights", "-o", out)
         self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertFalse(out.is_symlink())
+        self.assertEqual(victim.read_bytes(), b"not ours")
+        self.assertEqual([p.name for p in self.dir.iterdir() if p.name.endswith(".tmp")], [])
         self.assertIn("no Winograd companions (--no-winograd-weights)", r.stdout)
         self.assertIn(f"vocabulary: {len(self.vocab)} words", r.stdout)
         self.assertIn("53 BatchNorms folded (eps 0)", r.stdout)
@@ -205,6 +215,33 @@ class CliTest(unittest.TestCase):
         for k, v in self.pol_sd.items():
             self.assertTrue((tensors["policy." + k] == v.numpy()).all(), k)
         self.assertEqual(strings(tensors, "vocab"), self.vocab)
+
+    def test_failed_write_keeps_the_existing_file(self):
+        """A write that fails (here: a 1 MiB file size limit, as a full disk would) is one
+        line, exit 1, and leaves the file that was at -o as it was, with no temporary file."""
+        out = self.dir / "limited" / "m.lwt"
+        out.parent.mkdir()
+        out.write_bytes(b"not ours")
+
+        def limit_file_size():
+            resource.setrlimit(resource.RLIMIT_FSIZE, (2**20, 2**20))
+        r = run("--detector", FIX / "detector.pth", "--policy", FIX / "policy.pth",
+                "--vocab", FIX / "vocab.txt", "-o", out, preexec_fn=limit_file_size)
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertEqual(r.stderr, f"lwit-convert: error: cannot write {out}: File too large\n")
+        self.assertEqual(out.read_bytes(), b"not ours")
+        self.assertEqual(sorted(p.name for p in out.parent.iterdir()), ["m.lwt"])
+
+    def test_malicious_detector_not_run(self):
+        """A detector checkpoint whose pickle calls os.system, read after the real policy:
+        refused, and the command is not run (test_convert_safety has the policy case)."""
+        marker = self.dir / "MARKER"
+        det_path = self.save("det_evil.pth", {"model": {"w": torch.ones(1)}, "x": MakesMarker(marker)})
+        out = self.dir / "evil.lwt"
+        r = run("--detector", det_path, "--policy", FIX / "policy.pth", "--vocab", FIX / "vocab.txt", "-o", out)
+        self.refused(r, f"{det_path}: refused: its pickle calls or builds posix.system", out)
+        self.assertIn(f"read {FIX / 'policy.pth'}", r.stdout)
+        self.assertFalse(marker.exists(), "the payload ran")
 
     def tensors_of_fixture(self):
         return lwt_format.read_lwt(FIX / "model.lwt", unpack=False)[1]

@@ -97,9 +97,10 @@ class CheckpointTest(unittest.TestCase):
             self.assertEqual(sorted(sd), ["a.weight", "b"])
             self.assertEqual(ex, extras)
 
-    def test_module(self):
-        sd, _ = self.roundtrip(torch.nn.Linear(2, 3))
-        self.assertEqual(sorted(sd), ["bias", "weight"])
+    def test_module_refused(self):
+        """A pickled nn.Module would need its classes' code run: refused (test_convert_safety)."""
+        with self.assertRaisesRegex(ValueError, r"holds a pickled nn.Module .* save its state_dict instead"):
+            self.roundtrip(torch.nn.Linear(2, 3))
 
     def test_refusals(self):
         with self.assertRaisesRegex(ValueError, "holds no state_dict"):
