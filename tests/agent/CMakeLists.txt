@@ -30,3 +30,15 @@ if(TARGET lwit-run)
   set_tests_properties(test_pipeline PROPERTIES FIXTURES_REQUIRED model_ref
     LABELS "python;parity;slow" TIMEOUT 1200)
 endif()
+
+# Fault injection (policy_ref): workspace sizes and alignments, thread pools that get fewer
+# threads than asked, two agents in two threads on one mapped model.
+lwit_add_doctest(test_agent_faults SOURCES test_agent_faults.cpp
+  ${PROJECT_SOURCE_DIR}/tests/support/thread_start_faults.cpp
+  LIBS lwit_io lwit_threads ${CMAKE_DL_LIBS} LABELS agent FIXTURES policy_ref)
+# The same with frames (model_ref): misaligned workspaces, pools short of threads, two agents.
+lwit_add_doctest(test_agent_frames_faults SOURCES test_agent_frames_faults.cpp
+  ${PROJECT_SOURCE_DIR}/tests/support/thread_start_faults.cpp
+  LIBS lwit_io lwit_threads ${CMAKE_DL_LIBS} LABELS "agent;slow" FIXTURES model_ref)
+set_tests_properties(test_agent_faults PROPERTIES TIMEOUT 900)
+set_tests_properties(test_agent_frames_faults PROPERTIES TIMEOUT 1800)

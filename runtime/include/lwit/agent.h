@@ -74,6 +74,13 @@ struct AgentState;  // the agent's kept state, inside the workspace (runtime/age
 // An Agent object holds the policy's episode state (about 100 KB, sizeof(lwit::Agent):
 // better static or on the application's heap than on a small stack) and pointers into the
 // model and the workspace (which holds everything else, the policy's tables included).
+//
+// Threads: distinct Agents may be used at the same time from different threads, on one
+// model buffer (it is only read) and each with its own workspace; they give the results
+// they give one after the other (tests/agent/test_agent_faults.cpp). One Agent is not
+// thread-safe: calls to it (and reads of its AgentStepResult) must not overlap. An Executor
+// may be shared by agents in several threads if its parallel_for may be called from
+// several threads (ThreadPool's may; serial_executor() is stateless).
 class Agent {
  public:
   Agent() = default;
