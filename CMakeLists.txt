@@ -15,6 +15,7 @@ option(LWIT_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" 
 option(LWIT_BUILD_TESTS "Build the doctest suite" ON)
 option(LWIT_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(LWIT_BUILD_EXAMPLES "Build lwit-run" ON)
+option(LWIT_BUILD_FUZZ "Build the libFuzzer targets of fuzz/ (needs clang; ASan+UBSan everywhere)" OFF)
 set(LWIT_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with torch and torchvision (Debian's)")
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
@@ -36,6 +37,18 @@ if(LWIT_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+if(LWIT_BUILD_FUZZ)
+  # Every target of this build is instrumented for libFuzzer's coverage and sanitized, so
+  # that a finding anywhere under a fuzz target stops it (fuzz/CMakeLists.txt).
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "LWIT_BUILD_FUZZ needs clang (libFuzzer): configure with "
+      "CC=clang CXX=clang++ (scripts/fuzz.sh does)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined,float-cast-overflow
+    -fno-sanitize=vptr -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
+endif()
+
 add_subdirectory(runtime)
 
 # examples/ holds lwit_io (images, .npy, JSON, file mapping: the only file I/O of the
@@ -49,6 +62,9 @@ endif()
 if(LWIT_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(LWIT_BUILD_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 if(LWIT_BUILD_BENCH AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
