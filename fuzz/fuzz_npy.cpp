@@ -20,8 +20,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
   lwit_fuzz::check(n >= 0, "parse_npy: negative numel");
   lwit_fuzz::check(a.bytes.size() == static_cast<std::size_t>(n) * lwit_io::npy_dtype_size(a.dtype),
                    "parse_npy: bytes differ from numel x item size");
-  lwit_fuzz::check((a.f32() != nullptr) == (a.dtype == lwit_io::NpyDType::kF32), "f32() and dtype disagree");
-  lwit_fuzz::check((a.i64() != nullptr) == (a.dtype == lwit_io::NpyDType::kI64), "i64() and dtype disagree");
+  // A typed view is nullptr for another dtype, and set for its own (an empty array's may be
+  // nullptr: there is nothing to read).
+  lwit_fuzz::check(a.dtype == lwit_io::NpyDType::kF32 ? (n == 0 || a.f32()) : !a.f32(), "f32() and dtype disagree");
+  lwit_fuzz::check(a.dtype == lwit_io::NpyDType::kI64 ? (n == 0 || a.i64()) : !a.i64(), "i64() and dtype disagree");
   (void)a.shape_string();
   // Round trip through the writer (small arrays only: it writes a file).
   if (a.bytes.size() <= 4096) {
