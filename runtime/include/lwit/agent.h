@@ -24,6 +24,7 @@
 
 #include "lwit/detections.h"
 #include "lwit/executor.h"
+#include "lwit/export.h"
 #include "lwit/model_file.h"
 #include "lwit/policy.h"
 #include "lwit/sizes.h"
@@ -74,7 +75,7 @@ struct AgentState;  // the agent's kept state, inside the workspace (runtime/age
 // An Agent object holds the policy's episode state (about 100 KB, sizeof(lwit::Agent):
 // better static or on the application's heap than on a small stack) and pointers into the
 // model and the workspace (which holds everything else, the policy's tables included).
-class Agent {
+class LWIT_API Agent {
  public:
   Agent() = default;
   Agent(const Agent&) = delete;  // the bindings point into this object

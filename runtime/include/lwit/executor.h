@@ -7,13 +7,15 @@
 #include <cstdint>
 #include <type_traits>
 
+#include "lwit/export.h"
+
 namespace lwit {
 
 // fn(ctx, begin, end) processes items [begin, end). Plain function pointer + context:
 // no std::function, no allocation.
 using RangeFn = void (*)(void* ctx, int64_t begin, int64_t end);
 
-class Executor {
+class LWIT_API Executor {
  public:
   virtual ~Executor() = default;
   // Number of threads that may run work concurrently (>= 1).
@@ -24,7 +26,7 @@ class Executor {
 };
 
 // An executor that runs everything on the calling thread.
-Executor& serial_executor();
+LWIT_API Executor& serial_executor();
 
 // Convenience: run a lambda/functor over [0, n) on an executor without allocating.
 template <typename F>

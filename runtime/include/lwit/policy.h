@@ -25,6 +25,7 @@
 
 #include "lwit/detections.h"
 #include "lwit/executor.h"
+#include "lwit/export.h"
 #include "lwit/model_file.h"
 #include "lwit/sizes.h"
 #include "lwit/status.h"
@@ -137,7 +138,7 @@ struct PolicyWeights {
   ActionKind action_kinds[kActions];
 };
 
-class Policy {
+class LWIT_API Policy {
  public:
   // Binds every policy tensor of model and computes the tables into tables_memory (at
   // least kPolicyTablesBytes, any alignment). Both must stay alive and unchanged while this

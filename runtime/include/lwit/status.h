@@ -5,6 +5,8 @@
 
 #include <cstddef>
 
+#include "lwit/export.h"
+
 namespace lwit {
 
 enum class StatusCode : int {
@@ -18,7 +20,7 @@ enum class StatusCode : int {
   kInternal,
 };
 
-struct Status {
+struct LWIT_API Status {
   StatusCode code = StatusCode::kOk;
   char message[200] = {};
 
@@ -32,7 +34,7 @@ struct Status {
       ;
 };
 
-const char* status_code_name(StatusCode code);
+LWIT_API const char* status_code_name(StatusCode code);
 
 }  // namespace lwit
 

@@ -23,13 +23,14 @@
 #include <thread>
 
 #include "lwit/executor.h"
+#include "lwit/export.h"
 
 namespace lwit {
 
 // Most threads one pool runs (the calling thread included); more are clamped to it.
 constexpr int kMaxPoolThreads = 64;
 
-class ThreadPool final : public Executor {
+class LWIT_API ThreadPool final : public Executor {
  public:
   // threads >= 1 (the calling thread counts); 0 or less means hardware_concurrency();
   // clamped to kMaxPoolThreads.

@@ -11,13 +11,14 @@
 #include <cstdint>
 #include <initializer_list>
 
+#include "lwit/export.h"
 #include "lwit/status.h"
 
 namespace lwit {
 
 enum class DType : uint32_t { kF32 = 0, kI8 = 1, kU8 = 2, kI32 = 3, kU32 = 4, kI16 = 5 };
-const char* dtype_name(DType t);  // "f32", ...; "?" for an unknown value
-std::size_t dtype_size(DType t);  // 0 for an unknown value
+LWIT_API const char* dtype_name(DType t);  // "f32", ...; "?" for an unknown value
+LWIT_API std::size_t dtype_size(DType t);  // 0 for an unknown value
 
 // Tensor layouts (the entry's `layout` field, FORMAT.md "Layouts"). The shape is always the
 // logical one; the layout says how its elements are stored.
@@ -36,9 +37,9 @@ constexpr uint32_t kFcPanelRows = 32;
 constexpr uint32_t kLayoutWinogradF4 = 2;
 constexpr uint32_t kWinogradF4Points = 36;
 constexpr uint32_t kWinogradF4PointPad = 16;
-const char* layout_name(uint32_t layout);  // "row-major", "fc-panels-32", "winograd-f4"; "reserved" otherwise
+LWIT_API const char* layout_name(uint32_t layout);  // "row-major", "fc-panels-32", "winograd-f4"; "reserved" otherwise
 
-struct TensorView {
+struct LWIT_API TensorView {
   const char* name = nullptr;  // NUL-terminated, inside the file
   DType dtype = DType::kF32;
   uint32_t ndim = 0;
@@ -82,7 +83,7 @@ struct OpenOptions {
   bool verify_data_checksums = true;
 };
 
-class ModelFile {
+class LWIT_API ModelFile {
  public:
   // data must be 64-byte aligned (mmap gives page alignment) and size the exact file
   // size. On failure returns the reason and leaves *this as it was.
@@ -140,6 +141,6 @@ class ModelFile {
 
 // CRC-32 (IEEE, as zlib.crc32). crc = previous value for incremental use (0 to start).
 // Portable slicing-by-8.
-uint32_t crc32(const void* data, std::size_t bytes, uint32_t crc = 0);
+LWIT_API uint32_t crc32(const void* data, std::size_t bytes, uint32_t crc = 0);
 
 }  // namespace lwit
