@@ -1,10 +1,20 @@
 cmake_minimum_required(VERSION 3.18)
 project(lwit VERSION 0.1.0 LANGUAGES CXX)
 
+# lwit is either the top-level project (its own build: tests, benchmarks and lwit-run by
+# default) or a subproject of an application (add_subdirectory / FetchContent: only the
+# libraries, unless asked for more with the options below). PROJECT_IS_TOP_LEVEL needs 3.21.
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(LWIT_TOP_LEVEL ON)
+else()
+  set(LWIT_TOP_LEVEL OFF)
+endif()
+
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
-if(NOT CMAKE_BUILD_TYPE)
+# Release by default in lwit's own build only: a consumer's build type is the consumer's.
+if(LWIT_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
@@ -12,19 +22,26 @@ endif()
 # (runtime/kernels/README.md), so a portable build is as fast where it matters.
 option(LWIT_NATIVE "Compile everything for the build machine's CPU (-march=native)" OFF)
 option(LWIT_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
-option(LWIT_BUILD_TESTS "Build the doctest suite" ON)
-option(LWIT_BUILD_BENCH "Build the Google Benchmark programs" ON)
-option(LWIT_BUILD_EXAMPLES "Build lwit-run" ON)
+option(LWIT_BUILD_TESTS "Build the doctest suite (needs doctest)" ${LWIT_TOP_LEVEL})
+option(LWIT_BUILD_BENCH "Build the Google Benchmark programs (needs benchmark)" ${LWIT_TOP_LEVEL})
+option(LWIT_BUILD_EXAMPLES "Build lwit-run (needs lwit_io: LWIT_BUILD_IO)" ${LWIT_TOP_LEVEL})
+option(LWIT_WERROR "Treat warnings in lwit's own code as errors" ${LWIT_TOP_LEVEL})
+# BUILD_SHARED_LIBS (CMake's own switch) makes liblwit and liblwit_threads shared libraries.
 set(LWIT_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with torch and torchvision (Debian's)")
 
-set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
-set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+# lwit's own programs and libraries (this directory scope only, not the consumer's).
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 # Flags for every target of ours (not for third-party headers).
 add_library(lwit_warnings INTERFACE)
-target_compile_options(lwit_warnings INTERFACE -Wall -Wextra -Werror -Wno-error=deprecated-declarations)
+target_compile_options(lwit_warnings INTERFACE -Wall -Wextra)
+if(LWIT_WERROR)
+  target_compile_options(lwit_warnings INTERFACE -Werror -Wno-error=deprecated-declarations)
+endif()
 if(LWIT_NATIVE)
   add_compile_options(-march=native)
 endif()
@@ -36,20 +53,30 @@ if(LWIT_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+include(GNUInstallDirs)
+configure_file(cmake/version.h.in ${PROJECT_BINARY_DIR}/include/lwit/version.h @ONLY)
 add_subdirectory(runtime)
 
-# examples/ holds lwit_io (images, .npy, JSON, file mapping: the only file I/O of the
-# project, used by lwit-run and the tests) and, with LWIT_BUILD_EXAMPLES, lwit-run.
-# lwit_io needs libstb for the target: a cross build without one (scripts/test-aarch64.sh)
-# turns it off, and the tests that use it are left out.
-option(LWIT_BUILD_IO "Build lwit_io and what needs it (examples/; needs libstb)" ON)
-if(LWIT_BUILD_IO AND EXISTS ${CMAKE_SOURCE_DIR}/examples/CMakeLists.txt)
+# examples/ holds lwit_io (images, .npy, JSON, file mapping: the file I/O of lwit-run and
+# the tests; not installed, not part of the embedding API) and, with LWIT_BUILD_EXAMPLES,
+# lwit-run. lwit_io needs libstb for the target: a cross build without one
+# (scripts/test-aarch64.sh) turns it off, and the tests that use it are left out.
+if(LWIT_BUILD_TESTS OR LWIT_BUILD_EXAMPLES OR LWIT_BUILD_BENCH)
+  set(LWIT_IO_DEFAULT ON)
+else()
+  set(LWIT_IO_DEFAULT OFF)
+endif()
+option(LWIT_BUILD_IO "Build lwit_io and what needs it (examples/; needs libstb)" ${LWIT_IO_DEFAULT})
+if(LWIT_BUILD_EXAMPLES AND NOT LWIT_BUILD_IO)
+  message(STATUS "lwit: lwit-run not built: it needs lwit_io (LWIT_BUILD_IO=OFF)")
+endif()
+if(LWIT_BUILD_IO)
   add_subdirectory(examples)
 endif()
 if(LWIT_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
-if(LWIT_BUILD_BENCH AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
+if(LWIT_BUILD_BENCH)
   add_subdirectory(bench)
 endif()

@@ -4,10 +4,12 @@ find_package(benchmark REQUIRED)
 
 function(lwit_add_bench name)
   cmake_parse_arguments(B "" "" "SOURCES;LIBS" ${ARGN})
+  # Like the tests, the benchmarks call runtime internals: lwit_internal (runtime/CMakeLists.txt).
+  list(TRANSFORM B_LIBS REPLACE "^lwit_threads$" lwit_threads_internal)
   add_executable(${name} ${B_SOURCES})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/runtime)
-  target_link_libraries(${name} PRIVATE lwit benchmark::benchmark lwit_warnings ${B_LIBS})
-  target_compile_definitions(${name} PRIVATE LWIT_FIXTURES_DIR="${CMAKE_BINARY_DIR}/fixtures")
+  target_link_libraries(${name} PRIVATE lwit_internal benchmark::benchmark lwit_warnings ${B_LIBS})
+  target_compile_definitions(${name} PRIVATE LWIT_FIXTURES_DIR="${PROJECT_BINARY_DIR}/fixtures")
 endfunction()
 
 # h3a: GEMM / conv2d on the detector's shapes; backbone + FPN on one view (needs the test

@@ -60,21 +60,65 @@ set_source_files_properties(
 # The Winograd conv's per-body copies of its transforms must round alike (no FMA contraction).
 set_source_files_properties(kernels/winograd_conv3x3.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
-add_library(lwit STATIC ${LWIT_RUNTIME_SOURCES})
+# The runtime's objects, compiled once for every library below: position-independent (so
+# that a static liblwit links into an application's shared library) and with hidden
+# visibility (a shared liblwit exports only what lwit/export.h marks LWIT_API).
+add_library(lwit_objects OBJECT ${LWIT_RUNTIME_SOURCES})
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/kernels/dispatch.cpp PROPERTIES
   COMPILE_DEFINITIONS "${LWIT_ISA_DEFINES}")
-target_include_directories(lwit
-  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/weights/include
+set(LWIT_PUBLIC_INCLUDES
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/weights/include>
+  $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>  # lwit/version.h
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_include_directories(lwit_objects PUBLIC ${LWIT_PUBLIC_INCLUDES}
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(lwit PRIVATE lwit_warnings Eigen3::Eigen)
-target_compile_options(lwit PRIVATE -fno-exceptions -fno-rtti)
+target_link_libraries(lwit_objects PRIVATE lwit_warnings Eigen3::Eigen)
+target_compile_options(lwit_objects PRIVATE -fno-exceptions -fno-rtti)
+set(LWIT_LIBRARY_PROPERTIES POSITION_INDEPENDENT_CODE ON
+  CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+set_target_properties(lwit_objects PROPERTIES ${LWIT_LIBRARY_PROPERTIES})
+# Nothing interposes lwit's exported functions: GCC may inline and call them directly, as
+# it does without -fPIC (Clang does so by default).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(lwit_objects PRIVATE -fno-semantic-interposition)
+endif()
 
-# The default thread pool: the one piece that allocates (its threads, once, when the
-# application creates it). Kept out of the runtime library on purpose.
+# lwit (lwit::lwit): static, or shared with BUILD_SHARED_LIBS. Its only usage requirement
+# is the include path: Eigen is used inside the runtime and never reaches a consumer.
+add_library(lwit $<TARGET_OBJECTS:lwit_objects>)
+add_library(lwit::lwit ALIAS lwit)
+target_include_directories(lwit PUBLIC ${LWIT_PUBLIC_INCLUDES})
+set_target_properties(lwit PROPERTIES ${LWIT_LIBRARY_PROPERTIES}
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+
+# lwit_internal: what the tests and benchmarks link, as they also call the runtime's
+# internals (kernels, detector stages), which a shared liblwit does not export. It is lwit
+# itself when that is static, else a static library of the same objects.
+if(BUILD_SHARED_LIBS)
+  add_library(lwit_internal STATIC $<TARGET_OBJECTS:lwit_objects>)
+  target_include_directories(lwit_internal PUBLIC ${LWIT_PUBLIC_INCLUDES})
+else()
+  add_library(lwit_internal ALIAS lwit)
+endif()
+
+# The default thread pool (lwit::threads): the one piece that allocates (its threads, once,
+# when the application creates it). Kept out of the runtime library on purpose.
 file(GLOB LWIT_THREAD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/threads/*.cpp)
-if(LWIT_THREAD_SOURCES)
-  find_package(Threads REQUIRED)
-  add_library(lwit_threads STATIC ${LWIT_THREAD_SOURCES})
-  target_include_directories(lwit_threads PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_link_libraries(lwit_threads PUBLIC lwit Threads::Threads PRIVATE lwit_warnings)
+find_package(Threads REQUIRED)
+add_library(lwit_threads_objects OBJECT ${LWIT_THREAD_SOURCES})
+target_include_directories(lwit_threads_objects PRIVATE ${LWIT_PUBLIC_INCLUDES})
+target_link_libraries(lwit_threads_objects PRIVATE lwit_warnings Threads::Threads)
+set_target_properties(lwit_threads_objects PROPERTIES ${LWIT_LIBRARY_PROPERTIES})
+
+add_library(lwit_threads $<TARGET_OBJECTS:lwit_threads_objects>)
+add_library(lwit::threads ALIAS lwit_threads)
+target_link_libraries(lwit_threads PUBLIC lwit Threads::Threads)
+set_target_properties(lwit_threads PROPERTIES ${LWIT_LIBRARY_PROPERTIES} EXPORT_NAME threads
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+if(BUILD_SHARED_LIBS)
+  add_library(lwit_threads_internal STATIC $<TARGET_OBJECTS:lwit_threads_objects>)
+  target_link_libraries(lwit_threads_internal PUBLIC lwit_internal Threads::Threads)
+else()
+  add_library(lwit_threads_internal ALIAS lwit_threads)
 endif()

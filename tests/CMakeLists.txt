@@ -5,7 +5,7 @@ find_package(doctest REQUIRED)
 
 # Reference data lives in the build tree. A second build of the same checkout (the sanitizer
 # build) may point here at the first one's, so that torch generates it once per run.
-set(LWIT_FIXTURES_DIR ${CMAKE_BINARY_DIR}/fixtures CACHE PATH "Where generated reference data goes")
+set(LWIT_FIXTURES_DIR ${PROJECT_BINARY_DIR}/fixtures CACHE PATH "Where generated reference data goes")
 set(LWIT_CONVERTERS_DIR ${PROJECT_SOURCE_DIR}/converters)
 
 # Shared test support: doctest main + allocation counting.
@@ -14,7 +14,9 @@ add_library(lwit_test_support STATIC
   support/alloc_counter.cpp)
 target_include_directories(lwit_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support
   ${PROJECT_SOURCE_DIR}/runtime)
-target_link_libraries(lwit_test_support PUBLIC lwit doctest::doctest PRIVATE lwit_warnings)
+# The tests call the runtime's internals too: they link lwit_internal (runtime/CMakeLists.txt),
+# which is the static lwit, or in a shared build a static library of the same objects.
+target_link_libraries(lwit_test_support PUBLIC lwit_internal doctest::doctest PRIVATE lwit_warnings)
 
 # lwit_add_doctest(NAME src... [LABELS l...] [FIXTURES f...]): one doctest program = one ctest test.
 function(lwit_add_doctest name)
@@ -25,8 +27,10 @@ function(lwit_add_doctest name)
       return()
     endif()
   endforeach()
+  list(TRANSFORM T_LIBS REPLACE "^lwit_threads$" lwit_threads_internal)
   add_executable(${name} ${T_SOURCES})
-  target_link_libraries(${name} PRIVATE lwit_test_support lwit lwit_warnings Eigen3::Eigen ${T_LIBS})
+  target_link_libraries(${name} PRIVATE lwit_test_support lwit_internal lwit_warnings Eigen3::Eigen
+    ${T_LIBS})
   target_compile_definitions(${name} PRIVATE
     LWIT_FIXTURES_DIR="${LWIT_FIXTURES_DIR}" LWIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_test(NAME ${name} COMMAND ${name})
@@ -42,7 +46,7 @@ endfunction()
 function(lwit_add_pytest name script)
   add_test(NAME ${name} COMMAND ${LWIT_PYTHON} ${script} ${ARGN})
   set_tests_properties(${name} PROPERTIES LABELS "python"
-    ENVIRONMENT "PYTHONPATH=${LWIT_CONVERTERS_DIR};LWIT_FIXTURES_DIR=${LWIT_FIXTURES_DIR};LWIT_BUILD_DIR=${CMAKE_BINARY_DIR}")
+    ENVIRONMENT "PYTHONPATH=${LWIT_CONVERTERS_DIR};LWIT_FIXTURES_DIR=${LWIT_FIXTURES_DIR};LWIT_BUILD_DIR=${PROJECT_BINARY_DIR}")
 endfunction()
 
 foreach(area weights threads converter detector policy agent memory)

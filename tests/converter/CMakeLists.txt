@@ -1,5 +1,5 @@
 # Converter tests and the reference data (fixtures) generated with torch/torchvision.
-set(LWIT_PY_ENV "PYTHONPATH=${LWIT_CONVERTERS_DIR};LWIT_FIXTURES_DIR=${LWIT_FIXTURES_DIR};LWIT_BUILD_DIR=${CMAKE_BINARY_DIR}")
+set(LWIT_PY_ENV "PYTHONPATH=${LWIT_CONVERTERS_DIR};LWIT_FIXTURES_DIR=${LWIT_FIXTURES_DIR};LWIT_BUILD_DIR=${PROJECT_BINARY_DIR}")
 
 # detector_ref: ${LWIT_FIXTURES_DIR}/detector (README.md there lists every file).
 add_test(NAME fixtures_detector

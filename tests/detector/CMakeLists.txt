@@ -15,7 +15,7 @@ foreach(isa ${LWIT_KERNEL_ISAS})
 endforeach()
 if("avx512" IN_LIST LWIT_KERNEL_ISAS AND CMAKE_NM)
   add_test(NAME test_kernels_body_symbols COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
-    "-DOBJECTS=$<TARGET_OBJECTS:lwit>" -P ${CMAKE_CURRENT_SOURCE_DIR}/test_kernels_body_symbols.cmake)
+    "-DOBJECTS=$<TARGET_OBJECTS:lwit_objects>" -P ${CMAKE_CURRENT_SOURCE_DIR}/test_kernels_body_symbols.cmake)
   set_tests_properties(test_kernels_body_symbols PROPERTIES LABELS "kernels;unit")
 endif()
 
