@@ -26,6 +26,7 @@ option(LWIT_BUILD_TESTS "Build the doctest suite (needs doctest)" ${LWIT_TOP_LEV
 option(LWIT_BUILD_BENCH "Build the Google Benchmark programs (needs benchmark)" ${LWIT_TOP_LEVEL})
 option(LWIT_BUILD_EXAMPLES "Build lwit-run (needs lwit_io: LWIT_BUILD_IO)" ${LWIT_TOP_LEVEL})
 option(LWIT_WERROR "Treat warnings in lwit's own code as errors" ${LWIT_TOP_LEVEL})
+option(LWIT_INSTALL "Generate lwit's install rules (headers, libraries, CMake and pkg-config files)" ON)
 # BUILD_SHARED_LIBS (CMake's own switch) makes liblwit and liblwit_threads shared libraries.
 set(LWIT_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with torch and torchvision (Debian's)")
 
@@ -79,4 +80,7 @@ if(LWIT_BUILD_TESTS)
 endif()
 if(LWIT_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(LWIT_INSTALL)
+  include(cmake/install.cmake)
 endif()

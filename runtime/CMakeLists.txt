@@ -117,6 +117,13 @@ target_link_libraries(lwit_threads PUBLIC lwit Threads::Threads)
 set_target_properties(lwit_threads PROPERTIES ${LWIT_LIBRARY_PROPERTIES} EXPORT_NAME threads
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 if(BUILD_SHARED_LIBS)
+  # Only lwit's own symbols in the shared libraries' dynamic symbol tables (cmake/lwit.map).
+  if(NOT APPLE AND NOT WIN32)
+    foreach(lib lwit lwit_threads)
+      target_link_options(${lib} PRIVATE "LINKER:--version-script=${PROJECT_SOURCE_DIR}/cmake/lwit.map")
+      set_property(TARGET ${lib} APPEND PROPERTY LINK_DEPENDS ${PROJECT_SOURCE_DIR}/cmake/lwit.map)
+    endforeach()
+  endif()
   add_library(lwit_threads_internal STATIC $<TARGET_OBJECTS:lwit_threads_objects>)
   target_link_libraries(lwit_threads_internal PUBLIC lwit_internal Threads::Threads)
 else()

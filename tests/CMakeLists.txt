@@ -49,7 +49,7 @@ function(lwit_add_pytest name script)
     ENVIRONMENT "PYTHONPATH=${LWIT_CONVERTERS_DIR};LWIT_FIXTURES_DIR=${LWIT_FIXTURES_DIR};LWIT_BUILD_DIR=${PROJECT_BINARY_DIR}")
 endfunction()
 
-foreach(area weights threads converter detector policy agent memory)
+foreach(area weights threads converter detector policy agent memory package)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()
