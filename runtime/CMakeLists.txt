@@ -46,9 +46,8 @@ foreach(isa ${LWIT_KERNEL_ISAS})
     target_compile_options(lwit_kernels_${isa} PRIVATE ${LWIT_ISA_FLAGS_${isa}} -ffp-contract=off
       -fno-exceptions -fno-rtti)
     target_link_libraries(lwit_kernels_${isa} PRIVATE lwit_warnings)
-    if(BUILD_SHARED_LIBS)
-      set_target_properties(lwit_kernels_${isa} PROPERTIES POSITION_INDEPENDENT_CODE ON)
-    endif()
+    set_target_properties(lwit_kernels_${isa} PROPERTIES POSITION_INDEPENDENT_CODE ON
+      CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
     list(APPEND LWIT_ISA_DEFINES LWIT_HAVE_${ISA}=1)
     list(APPEND LWIT_ISA_OBJECTS $<TARGET_OBJECTS:lwit_kernels_${isa}>)
   endif()
@@ -70,21 +69,73 @@ set_source_files_properties(
 set_source_files_properties(kernels/winograd_conv3x3.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 include(kernels/int8/int8_bodies.cmake)
-add_library(lwit STATIC ${LWIT_RUNTIME_SOURCES} ${LWIT_ISA_OBJECTS})
+# The runtime's objects, compiled once for every library below: position-independent (so
+# that a static liblwit links into an application's shared library) and with hidden
+# visibility (a shared liblwit exports only what lwit/export.h marks LWIT_API). The per-ISA
+# kernel objects above join them in each library.
+add_library(lwit_objects OBJECT ${LWIT_RUNTIME_SOURCES})
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/kernels/kernel_table.cpp PROPERTIES
   COMPILE_DEFINITIONS "${LWIT_ISA_DEFINES}")
-target_include_directories(lwit
-  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/weights/include
+set(LWIT_PUBLIC_INCLUDES
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/weights/include>
+  $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>  # lwit/version.h
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_include_directories(lwit_objects PUBLIC ${LWIT_PUBLIC_INCLUDES}
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(lwit PRIVATE lwit_warnings)
-target_compile_options(lwit PRIVATE -fno-exceptions -fno-rtti)
+target_link_libraries(lwit_objects PRIVATE lwit_warnings)
+target_compile_options(lwit_objects PRIVATE -fno-exceptions -fno-rtti)
+set(LWIT_LIBRARY_PROPERTIES POSITION_INDEPENDENT_CODE ON
+  CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+set_target_properties(lwit_objects PROPERTIES ${LWIT_LIBRARY_PROPERTIES})
+# Nothing interposes lwit's exported functions: GCC may inline and call them directly, as
+# it does without -fPIC (Clang does so by default).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(lwit_objects PRIVATE -fno-semantic-interposition)
+endif()
 
-# The default thread pool: the one piece that allocates (its threads, once, when the
-# application creates it). Kept out of the runtime library on purpose.
+# lwit (lwit::lwit): static, or shared with BUILD_SHARED_LIBS. Its only usage requirement
+# is the include path.
+add_library(lwit $<TARGET_OBJECTS:lwit_objects> ${LWIT_ISA_OBJECTS})
+add_library(lwit::lwit ALIAS lwit)
+target_include_directories(lwit PUBLIC ${LWIT_PUBLIC_INCLUDES})
+set_target_properties(lwit PROPERTIES ${LWIT_LIBRARY_PROPERTIES}
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+
+# lwit_internal: what the tests and benchmarks link, as they also call the runtime's
+# internals (kernels, detector stages), which a shared liblwit does not export. It is lwit
+# itself when that is static, else a static library of the same objects.
+if(BUILD_SHARED_LIBS)
+  add_library(lwit_internal STATIC $<TARGET_OBJECTS:lwit_objects> ${LWIT_ISA_OBJECTS})
+  target_include_directories(lwit_internal PUBLIC ${LWIT_PUBLIC_INCLUDES})
+else()
+  add_library(lwit_internal ALIAS lwit)
+endif()
+
+# The default thread pool (lwit::threads): the one piece that allocates (its threads, once,
+# when the application creates it). Kept out of the runtime library on purpose.
 file(GLOB LWIT_THREAD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/threads/*.cpp)
-if(LWIT_THREAD_SOURCES)
-  find_package(Threads REQUIRED)
-  add_library(lwit_threads STATIC ${LWIT_THREAD_SOURCES})
-  target_include_directories(lwit_threads PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_link_libraries(lwit_threads PUBLIC lwit Threads::Threads PRIVATE lwit_warnings)
+find_package(Threads REQUIRED)
+add_library(lwit_threads_objects OBJECT ${LWIT_THREAD_SOURCES})
+target_include_directories(lwit_threads_objects PRIVATE ${LWIT_PUBLIC_INCLUDES})
+target_link_libraries(lwit_threads_objects PRIVATE lwit_warnings Threads::Threads)
+set_target_properties(lwit_threads_objects PROPERTIES ${LWIT_LIBRARY_PROPERTIES})
+
+add_library(lwit_threads $<TARGET_OBJECTS:lwit_threads_objects>)
+add_library(lwit::threads ALIAS lwit_threads)
+target_link_libraries(lwit_threads PUBLIC lwit Threads::Threads)
+set_target_properties(lwit_threads PROPERTIES ${LWIT_LIBRARY_PROPERTIES} EXPORT_NAME threads
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+if(BUILD_SHARED_LIBS)
+  # Only lwit's own symbols in the shared libraries' dynamic symbol tables (cmake/lwit.map).
+  if(NOT APPLE AND NOT WIN32)
+    foreach(lib lwit lwit_threads)
+      target_link_options(${lib} PRIVATE "LINKER:--version-script=${PROJECT_SOURCE_DIR}/cmake/lwit.map")
+      set_property(TARGET ${lib} APPEND PROPERTY LINK_DEPENDS ${PROJECT_SOURCE_DIR}/cmake/lwit.map)
+    endforeach()
+  endif()
+  add_library(lwit_threads_internal STATIC $<TARGET_OBJECTS:lwit_threads_objects>)
+  target_link_libraries(lwit_threads_internal PUBLIC lwit_internal Threads::Threads)
+else()
+  add_library(lwit_threads_internal ALIAS lwit_threads)
 endif()

@@ -69,6 +69,6 @@ if(TARGET test_int8_kernels)
 endif()
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND CMAKE_NM)
   add_test(NAME test_int8_body_symbols COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
-    "-DOBJECTS=$<TARGET_OBJECTS:lwit>" -P ${CMAKE_CURRENT_SOURCE_DIR}/test_int8_body_symbols.cmake)
+    "-DOBJECTS=$<TARGET_OBJECTS:lwit_objects>" -P ${CMAKE_CURRENT_SOURCE_DIR}/test_int8_body_symbols.cmake)
   set_tests_properties(test_int8_body_symbols PROPERTIES LABELS "kernels;unit")
 endif()

@@ -32,6 +32,7 @@
 #include "lwit/executor.h"
 #include "lwit/frame.h"
 #include "lwit/mapped_model.h"
+#include "lwit/export.h"
 #include "lwit/model_file.h"
 #include "lwit/policy.h"
 #include "lwit/sizes.h"
@@ -104,7 +105,7 @@ struct AgentState;  // the agent's kept state, inside the workspace (runtime/age
 // thread-safe: calls to it (and reads of its AgentStepResult) must not overlap. An Executor
 // may be shared by agents in several threads if its parallel_for may be called from
 // several threads (ThreadPool's may; serial_executor() is stateless).
-class Agent {
+class LWIT_API Agent {
  public:
   Agent() = default;
   Agent(const Agent&) = delete;  // the bindings point into this object

@@ -11,13 +11,14 @@
 #include <cstdint>
 #include <initializer_list>
 
+#include "lwit/export.h"
 #include "lwit/status.h"
 
 namespace lwit {
 
 enum class DType : uint32_t { kF32 = 0, kI8 = 1, kU8 = 2, kI32 = 3, kU32 = 4, kI16 = 5 };
-const char* dtype_name(DType t);  // "f32", ...; "?" for an unknown value
-std::size_t dtype_size(DType t);  // 0 for an unknown value
+LWIT_API const char* dtype_name(DType t);  // "f32", ...; "?" for an unknown value
+LWIT_API std::size_t dtype_size(DType t);  // 0 for an unknown value
 
 // Tensor layouts (the entry's `layout` field, FORMAT.md "Layouts"). The shape is always the
 // logical one; the layout says how its elements are stored.
@@ -42,9 +43,9 @@ constexpr uint32_t kWinogradF4PointPad = 16;
 // (kernels/int8/int8_gemm.h), read in place.
 constexpr uint32_t kLayoutInt8Rows4 = 4;
 // "row-major", "fc-panels-32", "winograd-f4", "int8-rows4"; "reserved" otherwise
-const char* layout_name(uint32_t layout);
+LWIT_API const char* layout_name(uint32_t layout);
 
-struct TensorView {
+struct LWIT_API TensorView {
   const char* name = nullptr;  // NUL-terminated, inside the file
   DType dtype = DType::kF32;
   uint32_t ndim = 0;
@@ -88,7 +89,7 @@ struct OpenOptions {
   bool verify_data_checksums = true;
 };
 
-class ModelFile {
+class LWIT_API ModelFile {
  public:
   // data must be 64-byte aligned (mmap gives page alignment) and size the exact file
   // size. On failure returns the reason and leaves *this as it was.
@@ -146,6 +147,6 @@ class ModelFile {
 
 // CRC-32 (IEEE, as zlib.crc32). crc = previous value for incremental use (0 to start).
 // Portable slicing-by-8.
-uint32_t crc32(const void* data, std::size_t bytes, uint32_t crc = 0);
+LWIT_API uint32_t crc32(const void* data, std::size_t bytes, uint32_t crc = 0);
 
 }  // namespace lwit
