@@ -16,6 +16,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "lwit/export.h"
 #include "lwit/sizes.h"
 #include "lwit/status.h"
 
@@ -25,8 +26,8 @@ namespace lwit {
 enum class PixelFormat : int32_t { kRGB8 = 0, kBGR8 = 1, kRGBA8 = 2, kBGRA8 = 3 };
 
 // 3 or 4; 0 for a value outside the enum.
-int bytes_per_pixel(PixelFormat format);
-const char* pixel_format_name(PixelFormat format);  // "RGB8", ...; "?" outside the enum
+LWIT_API int bytes_per_pixel(PixelFormat format);
+LWIT_API const char* pixel_format_name(PixelFormat format);  // "RGB8", ...; "?" outside the enum
 
 // The caller's pixels: row y starts at data + y * stride; stride >= width * bytes_per_pixel.
 struct Frame {
@@ -58,7 +59,7 @@ inline Frame model_frame(const uint8_t* rgb) { return packed_frame(rgb, kW, kH, 
 // The frame is usable: data not null, a known format, width and height >= 1, stride >=
 // width * bytes_per_pixel, and its last byte addressable (height * stride fits a size_t).
 // `what` names the frame in the message ("frame 2").
-Status check_frame(const Frame& frame, const char* what = "frame");
+LWIT_API Status check_frame(const Frame& frame, const char* what = "frame");
 
 // A rectangle of a frame, in pixels: columns [x, x + width), rows [y, y + height).
 struct FrameRect {
@@ -85,7 +86,7 @@ struct FrameRect {
 // 1920x1080 frame to 300x300: ~13 x 8 taps per output pixel).
 // Errors (nothing written): a bad source (check_frame), a crop outside it or empty, a null
 // output, an output size outside 1..16384.
-Status convert_frame(const Frame& source, const FrameRect* crop, uint8_t* rgb, int32_t out_width,
+LWIT_API Status convert_frame(const Frame& source, const FrameRect* crop, uint8_t* rgb, int32_t out_width,
                      int32_t out_height);
 
 }  // namespace lwit

@@ -33,6 +33,13 @@
 extern "C" {
 #endif
 
+/* The library exports these functions (it is built with hidden visibility). */
+#if defined(__GNUC__) || defined(__clang__)
+#define LWIT_C_API __attribute__((visibility("default")))
+#else
+#define LWIT_C_API
+#endif
+
 /* The compile-time sizes (lwit/sizes.h, SPEC section 1). */
 #define LWIT_K 5         /* views per step: center, left, right, up, down */
 #define LWIT_N 32        /* detections per view */
@@ -63,7 +70,7 @@ typedef enum lwit_status {
 } lwit_status;
 
 /* "ok", "invalid argument", ...; "unknown" outside the enum. */
-const char* lwit_status_name(int status);
+LWIT_C_API const char* lwit_status_name(int status);
 
 /* Action kinds (meta.action_kinds). */
 enum { LWIT_ACTION_NAV = 0, LWIT_ACTION_MANIP = 1, LWIT_ACTION_VIRTUAL = 2 };
@@ -88,7 +95,7 @@ typedef struct lwit_rect {
  * RGB8 at rgb (out_width * out_height * 3 bytes): bilinear, antialiased when shrinking
  * (PIL's BILINEAR resize; lwit/frame.h). message (optional, LWIT_MESSAGE_BYTES): the
  * reason of an error. */
-int lwit_convert_frame(const lwit_frame* source, const lwit_rect* crop, uint8_t* rgb, int32_t out_width,
+LWIT_C_API int lwit_convert_frame(const lwit_frame* source, const lwit_rect* crop, uint8_t* rgb, int32_t out_width,
                        int32_t out_height, char* message);
 
 /* ---- The model file ---- */
@@ -99,9 +106,9 @@ typedef struct lwit_mapped_model {
 
 /* Maps `path` read-only (POSIX mmap). message (optional, LWIT_MESSAGE_BYTES): the reason
  * of an error, naming the path. */
-int lwit_model_map(const char* path, lwit_mapped_model* model, char* message);
+LWIT_C_API int lwit_model_map(const char* path, lwit_mapped_model* model, char* message);
 /* Unmaps (no-op on a model that is not mapped); the agents using it must be done. */
-void lwit_model_unmap(lwit_mapped_model* model);
+LWIT_C_API void lwit_model_unmap(lwit_mapped_model* model);
 
 /* ---- Threads ---- */
 typedef void (*lwit_range_fn)(void* ctx, int64_t begin, int64_t end);
@@ -119,10 +126,10 @@ typedef struct lwit_executor {
 /* lwit's default thread pool (library lwit_threads / lwit::threads): allocates and starts
  * threads - 1 threads (0 = one per core); NULL on failure. */
 typedef struct lwit_thread_pool lwit_thread_pool;
-lwit_thread_pool* lwit_thread_pool_create(int threads);
-void lwit_thread_pool_destroy(lwit_thread_pool* pool);
+LWIT_C_API lwit_thread_pool* lwit_thread_pool_create(int threads);
+LWIT_C_API void lwit_thread_pool_destroy(lwit_thread_pool* pool);
 /* An executor running on the pool (valid while the pool lives). */
-lwit_executor lwit_thread_pool_executor(lwit_thread_pool* pool);
+LWIT_C_API lwit_executor lwit_thread_pool_executor(lwit_thread_pool* pool);
 
 /* ---- Detections (lwit::ViewDetections: same layout) ---- */
 typedef struct lwit_detections {
@@ -185,10 +192,10 @@ typedef struct lwit_unknown_words {
 typedef struct lwit_agent lwit_agent;
 
 /* Bytes of caller memory one agent needs (any alignment; <= LWIT_AGENT_MEMORY_BYTES). */
-size_t lwit_agent_size(void);
+LWIT_C_API size_t lwit_agent_size(void);
 /* Bytes of workspace: concurrent = 0 the minimum (views one after another), 1 the size
  * that detects the views in two lanes on an executor of 2+ threads. */
-size_t lwit_workspace_size(int concurrent);
+LWIT_C_API size_t lwit_workspace_size(int concurrent);
 
 /* Creates the agent in `memory` and binds the model (used in place, 64-byte aligned:
  * lwit_model_map gives that) and the workspace; executor NULL = the calling thread (the
@@ -196,38 +203,38 @@ size_t lwit_workspace_size(int concurrent);
  * lwit_agent_message() tells why; else it is NULL. Memory, model and workspace must stay
  * alive and unchanged while the agent is used; nothing needs freeing but the caller's own
  * memory. */
-int lwit_agent_init(void* memory, size_t memory_bytes, const void* model, size_t model_bytes, void* workspace,
+LWIT_C_API int lwit_agent_init(void* memory, size_t memory_bytes, const void* model, size_t model_bytes, void* workspace,
                     size_t workspace_bytes, const lwit_executor* executor, lwit_agent** agent);
 
 /* The reason of the agent's last error ("" after a success); for a NULL agent, why
  * lwit_agent_init could not use the memory. */
-const char* lwit_agent_message(const lwit_agent* agent);
-int lwit_agent_has_detector(const lwit_agent* agent);
+LWIT_C_API const char* lwit_agent_message(const lwit_agent* agent);
+LWIT_C_API int lwit_agent_has_detector(const lwit_agent* agent);
 
 /* NUL-terminated names: actions 0..LWIT_ACTIONS-1, objects (classes) 0..LWIT_C-1; "" out
  * of range. action_kind: LWIT_ACTION_NAV, _MANIP or _VIRTUAL. */
-const char* lwit_agent_action_name(const lwit_agent* agent, int action);
-const char* lwit_agent_object_name(const lwit_agent* agent, int object);
-int lwit_agent_action_kind(const lwit_agent* agent, int action);
+LWIT_C_API const char* lwit_agent_action_name(const lwit_agent* agent, int action);
+LWIT_C_API const char* lwit_agent_object_name(const lwit_agent* agent, int object);
+LWIT_C_API int lwit_agent_action_kind(const lwit_agent* agent, int action);
 
 /* Starts an episode: goal and instructions[0..count) NUL-terminated UTF-8. unknown
  * (optional): which words are not in the vocabulary. */
-int lwit_agent_begin_episode(lwit_agent* agent, const char* goal, const char* const* instructions, int count,
+LWIT_C_API int lwit_agent_begin_episode(lwit_agent* agent, const char* goal, const char* const* instructions, int count,
                              lwit_unknown_words* unknown);
 
 /* One robot step from LWIT_K frames (each LWIT_W x LWIT_H in any format and stride;
  * another size is refused with LWIT_INVALID_ARGUMENT). */
-int lwit_agent_step(lwit_agent* agent, const lwit_frame* frames, lwit_step_result* out);
+LWIT_C_API int lwit_agent_step(lwit_agent* agent, const lwit_frame* frames, lwit_step_result* out);
 
 /* One robot step from the caller's detections (LWIT_K views). center_masks (optional):
  * views[0].count x LWIT_H x LWIT_W mask probabilities. */
-int lwit_agent_step_detections(lwit_agent* agent, const lwit_detections* views, const float* center_masks,
+LWIT_C_API int lwit_agent_step_detections(lwit_agent* agent, const lwit_detections* views, const float* center_masks,
                                lwit_step_result* out);
 
 /* Detection only: LWIT_K frames -> views[0..LWIT_K) (caller memory); center_masks
  * (optional, LWIT_N x LWIT_H x LWIT_W floats) receives the center detections' mask
  * probabilities, ready for lwit_agent_step_detections. timings optional. */
-int lwit_agent_detect(lwit_agent* agent, const lwit_frame* frames, lwit_detections* views, float* center_masks,
+LWIT_C_API int lwit_agent_detect(lwit_agent* agent, const lwit_frame* frames, lwit_detections* views, float* center_masks,
                       lwit_timings* timings);
 
 #ifdef __cplusplus

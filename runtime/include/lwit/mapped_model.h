@@ -16,6 +16,7 @@
 #include <cstdint>
 
 #include "lwit/sizes.h"
+#include "lwit/export.h"
 #include "lwit/status.h"
 
 namespace lwit {
@@ -25,7 +26,7 @@ inline bool model_buffer_aligned(const void* data) {
   return reinterpret_cast<std::uintptr_t>(data) % kAlignment == 0;
 }
 
-class MappedModel {
+class LWIT_API MappedModel {
  public:
   MappedModel() = default;
   ~MappedModel();
