@@ -3,6 +3,7 @@
 #include <atomic>
 #include <cstring>
 
+#include "kernels/int8/int8_dispatch.h"
 #include "kernels/isa_bodies.h"
 
 #if defined(__x86_64__) || defined(__i386__)
@@ -72,7 +73,8 @@ KernelTable compiled_table(Isa isa) {
   switch (isa) {
     case Isa::kPlain:
       t = KernelTable{isa, 0, &gemm_detail::kGemmBodyPlain, &gemv_detail::kGemvBodyPlain,
-                      &kNmsBodyPlain, &kRoiAlignBodyPlain, &kWinogradBodyPlain, nullptr};
+                      &kNmsBodyPlain, &kRoiAlignBodyPlain, &kWinogradBodyPlain,
+                      int8_gemm_body(Int8Isa::kPlain)};
       break;
 #define LWIT_ISA_TABLE(ns) \
   t = KernelTable{isa, 0, &ns::kGemmBody, &ns::kGemvBody, &ns::kNmsBody, &ns::kRoiAlignBody, &ns::kWinogradBody, nullptr}
@@ -143,7 +145,7 @@ KernelTable make_kernel_table(Isa isa, uint32_t features, bool* ok) {
   if (ok) *ok = available;
   if (!available) return compiled_table(Isa::kPlain);
   t.features = features & usable_features(isa);
-  // int8 GEMM (issue 14): the variant of this family for t.features goes here.
+  t.int8_gemm = int8_gemm_body(int8_isa_for_features(isa, t.features));
   return t;
 }
 

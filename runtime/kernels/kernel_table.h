@@ -54,9 +54,9 @@ struct KernelTable {
   const NmsBody* nms;                       // kernels/nms_body.h
   const RoiAlignBody* roi_align;            // kernels/roi_align_body.h
   const WinogradBody* winograd;             // kernels/winograd_body.h
-  // int8 GEMM (issue 14): chosen among this family's variants from `features`
-  // (e.g. AVX-512 VNNI, AVX-VNNI or AVX2 on x86-64; dotprod or plain NEON on AArch64);
-  // nullptr until the int8 bodies exist.
+  // int8 GEMM (kernels/int8/int8_body.h): the widest of this family's variants that
+  // `features` allows (int8_isa_for_features: AVX-512 VNNI, AVX-VNNI, AVX-512BW, AVX2 on
+  // x86-64; dotprod or plain NEON on AArch64; plain).
   const int8_detail::Int8GemmBody* int8_gemm;
 };
 

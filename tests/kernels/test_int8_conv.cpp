@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "../detector/kernel_test_util.h"
+#include "test_harness.h"
 #include "alloc_counter.h"
 #include "int8_test_util.h"
 #include "kernels/reference/int8_gemm.h"
@@ -75,8 +75,7 @@ void check_conv(const ConvCase& c, int variant) {
       CHECK(got32 == exp32);
     }
   }
-  lwit::int8_detail::set_active_int8_body(
-      lwit::kernels::int8_gemm_body(lwit::kernels::best_int8_isa()));
+  lwit::int8_detail::set_active_int8_body(nullptr);  // the kernel table's body again
 }
 
 }  // namespace

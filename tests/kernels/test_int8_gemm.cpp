@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "../detector/kernel_test_util.h"
+#include "test_harness.h"
 #include "alloc_counter.h"
 #include "int8_test_util.h"
 #include "kernels/reference/int8_gemm.h"
@@ -56,8 +56,7 @@ void check_all(const std::vector<uint8_t>& expected_u8, const std::vector<int32_
       CHECK(got_i32 == expected_i32);
     }
   }
-  lwit::int8_detail::set_active_int8_body(
-      lwit::kernels::int8_gemm_body(lwit::kernels::best_int8_isa()));
+  lwit::int8_detail::set_active_int8_body(nullptr);  // the kernel table's body again
 }
 
 struct Shape {

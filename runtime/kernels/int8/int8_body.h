@@ -47,7 +47,8 @@ extern const Int8GemmBody kInt8BodyNeonDot;     // NEON dotprod: sdot
 
 // The body int8_gemm() runs (int8_dispatch.h chooses it).
 const Int8GemmBody& active_int8_body();
-// Tests only: makes `body` (any body, also one compiled by a test) the active one.
+// Tests only: makes `body` (any body, also one compiled by a test) the active one;
+// nullptr: the kernel table's again.
 void set_active_int8_body(const Int8GemmBody* body);
 
 }  // namespace int8_detail

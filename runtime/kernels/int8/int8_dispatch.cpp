@@ -3,12 +3,8 @@
 #include <atomic>
 #include <cstring>
 
-#if defined(__aarch64__) && defined(__linux__)
-#include <asm/hwcap.h>
-#include <sys/auxv.h>
-#endif
-
 #include "kernels/int8/int8_body.h"
+#include "kernels/kernel_table.h"
 
 namespace lwit {
 namespace kernels {
@@ -23,39 +19,27 @@ constexpr Int8Isa kInt8WidestFirst[] = {Int8Isa::kAvx512Vnni, Int8Isa::kAvxVnni,
                                         Int8Isa::kAvx512Bw,   Int8Isa::kAvx2,
                                         Int8Isa::kNeonDot,    Int8Isa::kNeon};
 
-// What the CPU runs. libgcc's __builtin_cpu_supports also checks that the OS saves the
-// AVX / AVX-512 state; __builtin_cpu_init: the first call may come from a static constructor.
-bool cpu_supports(Int8Isa isa) {
-#if defined(__x86_64__) || defined(__i386__)
-  __builtin_cpu_init();
-  const bool avx2 = __builtin_cpu_supports("avx2");
-  const bool avx512bw = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw");
+// The fp32 family an int8 variant runs under, and the CPU features (kernel_table.h) it needs.
+struct Needs {
+  Isa family;
+  uint32_t features;
+};
+Needs needs_of(Int8Isa isa) {
   switch (isa) {
-    case Int8Isa::kPlain: return true;
-    case Int8Isa::kAvx2: return avx2;
-    case Int8Isa::kAvxVnni: return avx2 && __builtin_cpu_supports("avxvnni");
-    case Int8Isa::kAvx512Bw: return avx512bw;
-    case Int8Isa::kAvx512Vnni: return avx512bw && __builtin_cpu_supports("avx512vnni");
-    default: return false;
+    case Int8Isa::kAvx2: return {Isa::kAvx2, kCpuAvx2};
+    case Int8Isa::kAvxVnni: return {Isa::kAvx2, kCpuAvx2 | kCpuAvxVnni};
+    case Int8Isa::kAvx512Bw: return {Isa::kAvx512, kCpuAvx512 | kCpuAvx512Bw};
+    case Int8Isa::kAvx512Vnni: return {Isa::kAvx512, kCpuAvx512 | kCpuAvx512Bw | kCpuAvx512Vnni};
+    case Int8Isa::kNeon: return {Isa::kNeon, kCpuNeon};
+    case Int8Isa::kNeonDot: return {Isa::kNeon, kCpuNeon | kCpuDotprod};
+    case Int8Isa::kPlain: break;
   }
-#elif defined(__aarch64__)
-  switch (isa) {
-    case Int8Isa::kPlain:
-    case Int8Isa::kNeon: return true;  // part of the AArch64 base ISA
-    case Int8Isa::kNeonDot:
-#if defined(__linux__) && defined(HWCAP_ASIMDDP)
-      return (getauxval(AT_HWCAP) & HWCAP_ASIMDDP) != 0;
-#else
-      return false;
-#endif
-    default: return false;
-  }
-#else
-  return isa == Int8Isa::kPlain;
-#endif
+  return {Isa::kPlain, 0};
 }
 
-std::atomic<const int8_detail::Int8GemmBody*> g_active{nullptr};
+// Tests' and benches' choice (set_int8_isa, set_active_int8_body); nullptr: the kernel
+// table's int8 body.
+std::atomic<const int8_detail::Int8GemmBody*> g_override{nullptr};
 
 }  // namespace
 
@@ -101,35 +85,25 @@ const int8_detail::Int8GemmBody* int8_gemm_body(Int8Isa isa) {
   }
 }
 
-bool int8_isa_available(Int8Isa isa) { return int8_gemm_body(isa) != nullptr && cpu_supports(isa); }
-
-Isa int8_isa_family(Int8Isa isa) {
-  switch (isa) {
-    case Int8Isa::kAvx2:
-    case Int8Isa::kAvxVnni: return Isa::kAvx2;
-    case Int8Isa::kAvx512Bw:
-    case Int8Isa::kAvx512Vnni: return Isa::kAvx512;
-    case Int8Isa::kNeon:
-    case Int8Isa::kNeonDot: return Isa::kNeon;
-    default: return Isa::kPlain;
-  }
+bool int8_isa_available(Int8Isa isa) {
+  const uint32_t needs = needs_of(isa).features;
+  return int8_gemm_body(isa) != nullptr && (cpu_features() & needs) == needs;
 }
 
-Int8Isa best_int8_isa_for(Isa family) {
+Isa int8_isa_family(Int8Isa isa) { return needs_of(isa).family; }
+
+Int8Isa int8_isa_for_features(Isa family, uint32_t features) {
   for (Int8Isa isa : kInt8WidestFirst) {
-    const Isa f = int8_isa_family(isa);
-    const bool usable = f == family || (family == Isa::kAvx512 && f == Isa::kAvx2);
-    if (usable && int8_isa_available(isa)) return isa;
+    const Needs n = needs_of(isa);
+    const bool usable = n.family == family || (family == Isa::kAvx512 && n.family == Isa::kAvx2);
+    if (usable && int8_gemm_body(isa) != nullptr && (features & n.features) == n.features) return isa;
   }
   return Int8Isa::kPlain;
 }
 
-Int8Isa best_int8_isa() {
-  for (Int8Isa isa : kInt8WidestFirst) {
-    if (int8_isa_available(isa)) return isa;
-  }
-  return Int8Isa::kPlain;
-}
+Int8Isa best_int8_isa_for(Isa family) { return int8_isa_for_features(family, cpu_features()); }
+
+Int8Isa best_int8_isa() { return best_int8_isa_for(best_isa()); }
 
 Int8Isa active_int8_isa() {
   const int8_detail::Int8GemmBody* body = &int8_detail::active_int8_body();
@@ -141,7 +115,7 @@ Int8Isa active_int8_isa() {
 
 bool set_int8_isa(Int8Isa isa) {
   if (!int8_isa_available(isa)) return false;
-  g_active.store(int8_gemm_body(isa), std::memory_order_release);
+  g_override.store(int8_gemm_body(isa), std::memory_order_release);
   return true;
 }
 
@@ -150,16 +124,13 @@ bool set_int8_isa(Int8Isa isa) {
 namespace int8_detail {
 
 const Int8GemmBody& active_int8_body() {
-  const Int8GemmBody* body = kernels::g_active.load(std::memory_order_acquire);
-  if (!body) {
-    body = kernels::int8_gemm_body(kernels::best_int8_isa());
-    kernels::g_active.store(body, std::memory_order_release);
-  }
-  return *body;
+  const Int8GemmBody* body = kernels::g_override.load(std::memory_order_acquire);
+  if (!body) body = kernels::kernel_table().int8_gemm;
+  return body ? *body : kInt8BodyPlain;
 }
 
 void set_active_int8_body(const Int8GemmBody* body) {
-  kernels::g_active.store(body, std::memory_order_release);
+  kernels::g_override.store(body, std::memory_order_release);
 }
 
 }  // namespace int8_detail
