@@ -105,27 +105,39 @@ Status convert_frame(const Frame& source, const FrameRect* crop, uint8_t* rgb, i
   const uint8_t* base = source.data + static_cast<std::size_t>(r.y) * source.stride +
                         static_cast<std::size_t>(r.x) * static_cast<std::size_t>(bpp);
   const Axis ax(r.width, out_width), ay(r.height, out_height);
+  // Each output pixel's weights, computed once per row (y) and column (x) rather than per
+  // tap: up to kTapCache taps (a shrink by up to ~127x); further taps are computed where used.
+  constexpr int32_t kTapCache = 256;
+  double wy_cache[kTapCache], wx_cache[kTapCache];
   for (int32_t oy = 0; oy < out_height; ++oy) {
     double cy;
     int32_t y0, y1;
     ay.taps(oy, r.height, &cy, &y0, &y1);
     double wy_total = 0;
-    for (int32_t y = y0; y < y1; ++y) wy_total += ay.weight(y, cy);
+    for (int32_t y = y0; y < y1; ++y) {
+      const double w = ay.weight(y, cy);
+      if (y - y0 < kTapCache) wy_cache[y - y0] = w;
+      wy_total += w;
+    }
     uint8_t* out = rgb + static_cast<std::size_t>(oy) * static_cast<std::size_t>(out_width) * 3;
     for (int32_t ox = 0; ox < out_width; ++ox) {
       double cx;
       int32_t x0, x1;
       ax.taps(ox, r.width, &cx, &x0, &x1);
       double wx_total = 0;
-      for (int32_t x = x0; x < x1; ++x) wx_total += ax.weight(x, cx);
+      for (int32_t x = x0; x < x1; ++x) {
+        const double w = ax.weight(x, cx);
+        if (x - x0 < kTapCache) wx_cache[x - x0] = w;
+        wx_total += w;
+      }
       double sum[3] = {0, 0, 0};
       for (int32_t y = y0; y < y1; ++y) {
-        const double wy = ay.weight(y, cy);
+        const double wy = y - y0 < kTapCache ? wy_cache[y - y0] : ay.weight(y, cy);
         if (wy == 0) continue;
         const uint8_t* p = base + static_cast<std::size_t>(y) * source.stride;
         double row[3] = {0, 0, 0};
         for (int32_t x = x0; x < x1; ++x) {
-          const double wx = ax.weight(x, cx);
+          const double wx = x - x0 < kTapCache ? wx_cache[x - x0] : ax.weight(x, cx);
           const uint8_t* px = p + static_cast<std::size_t>(x) * static_cast<std::size_t>(bpp);
           row[0] += wx * px[red];
           row[1] += wx * px[1];
