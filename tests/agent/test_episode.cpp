@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -123,7 +124,7 @@ TEST_CASE("images: PNG round trip, and refusals naming the file") {
   CHECK_FALSE(lwit_io::load_frame_image(dir / "junk.png", &back, &error));
   CHECK(error.find(dir / "junk.png" + ": not a readable image") == 0);
   CHECK_FALSE(lwit_io::load_frame_image(dir / "none.png", &back, &error));
-  CHECK(error == dir / "none.png" + ": cannot open image");
+  CHECK(error == dir / "none.png" + ": cannot open: No such file or directory");
 }
 
 TEST_CASE("mapped file: maps contents read-only, clean errors") {
@@ -142,7 +143,7 @@ TEST_CASE("mapped file: maps contents read-only, clean errors") {
   CHECK_FALSE(f.open(dir / "empty.bin", &error));
   CHECK(error == dir / "empty.bin" + ": file is empty");
   CHECK_FALSE(f.open(dir.path, &error));
-  CHECK(error == dir.path + ": not a regular file");
+  CHECK(error == dir.path + ": not a regular file (a directory)");
 }
 
 TEST_CASE("a good image episode loads") {
@@ -219,7 +220,7 @@ TEST_CASE("episode directory errors") {
   SUBCASE("missing, unreadable and wrong-size images") {
     write_text(ej, episode_json(image_frame() + ", " + image_frame()));
     std::remove((dir / "left.png").c_str());
-    CHECK(episode_error(dir) == "frames[0].left: " + dir / "left.png" + ": cannot open image");
+    CHECK(episode_error(dir) == "frames[0].left: " + dir / "left.png" + ": cannot open: No such file or directory");
     write_text(dir / "left.png", "garbage");
     CHECK(episode_error(dir).find("frames[0].left: " + dir / "left.png" + ": not a readable image") == 0);
     write_image(dir / "left.png", 300, 299, 3);
@@ -320,4 +321,9 @@ TEST_CASE("overlay and mask pictures") {
   const lwit_io::Image b = lwit_io::overlay_picture(center, nullptr, outside, "");
   CHECK(b.pixels[(125 * 300 + 150) * 3] == 100);
   CHECK(b.pixels[(280 * 300 + 150) * 3 + 2] == 0);   // top edge drawn, the rest off-frame
+  // Huge, infinite and NaN coordinates are clamped (they were float-to-int overflows).
+  const float huge[4] = {-3e38f, std::nanf(""), INFINITY, 3e38f};
+  const lwit_io::Image h = lwit_io::overlay_picture(center, nullptr, huge, "");
+  CHECK(h.pixels.size() == center.pixels.size());
+  CHECK(h.pixels[(150 * 300 + 150) * 3] == 100);  // every edge is off the frame
 }

@@ -32,6 +32,7 @@
 #include "lwit/executor.h"
 #include "lwit/frame.h"
 #include "lwit/mapped_model.h"
+#include "lwit/export.h"
 #include "lwit/model_file.h"
 #include "lwit/policy.h"
 #include "lwit/sizes.h"
@@ -93,12 +94,18 @@ struct AgentStepResult {
 constexpr std::size_t kDetectMasksBytes = std::size_t(kN) * kH * kW * sizeof(float);
 
 struct AgentState;  // the agent's kept state, inside the workspace (runtime/agent/)
-class Arena;
 
 // An Agent object holds the policy's episode state (about 100 KB, sizeof(lwit::Agent):
 // better static or on the application's heap than on a small stack) and pointers into the
 // model and the workspace (which holds everything else, the policy's tables included).
-class Agent {
+//
+// Threads: distinct Agents may be used at the same time from different threads, on one
+// model buffer (it is only read) and each with its own workspace; they give the results
+// they give one after the other (tests/agent/test_agent_faults.cpp). One Agent is not
+// thread-safe: calls to it (and reads of its AgentStepResult) must not overlap. An Executor
+// may be shared by agents in several threads if its parallel_for may be called from
+// several threads (ThreadPool's may; serial_executor() is stateless).
+class LWIT_API Agent {
  public:
   Agent() = default;
   Agent(const Agent&) = delete;  // the bindings point into this object
@@ -172,11 +179,16 @@ class Agent {
  private:
   Status check_ready(const char* what) const;
   Status check_frames(const Frame* frames, const char* what) const;
-  Status detect_views(const Frame* frames, Executor& executor, Arena* arena, std::size_t* kept,
-                      std::size_t* lanes_high_water, AgentTimings* timings);
-  void note_scratch_use(std::size_t kept, const Arena& arena, std::size_t lanes_high_water);
   Status run_policy(uint8_t* scratch, std::size_t scratch_bytes, Executor& executor);
   void finish(AgentStepResult* out) const;
+  // Detects the kK views into state_->views, the center's context kept, in the concurrent
+  // or the serial layout (agent_plan.h); *concurrent says which. *used grows to the furthest
+  // scratch byte touched.
+  Status detect_views(const Frame* frames, Executor& executor, bool* concurrent, std::size_t* used,
+                      AgentTimings* timings);
+  Status detect_concurrent(const Frame* frames, Executor& executor, std::size_t* used, AgentTimings* timings);
+  Status detect_serial(const Frame* frames, Executor& executor, std::size_t* used, AgentTimings* timings);
+  void note_use(std::size_t scratch_used);
 
   ModelFile model_;
   Policy policy_;
@@ -184,7 +196,6 @@ class Agent {
   bool concurrent_views_ = false;
   AgentState* state_ = nullptr;   // in the workspace
   uint8_t* scratch_ = nullptr;    // the rest of the workspace
-  std::size_t scratch_bytes_ = 0;
   std::size_t high_water_ = 0;
 };
 

@@ -16,7 +16,7 @@
 // alignment: it is aligned inside) and the tables memory given to bind() (kept: products of
 // the weights that bind() computes once, tables(); kPolicyTablesBytes, about 3 MiB, any
 // alignment). The episode state lives in the Policy object itself (a plain struct,
-// state(); a Policy is a few KB). Results are bit-identical for any executor / thread
+// state(); sizeof(Policy) is about 100 KB). Results are bit-identical for any executor / thread
 // count. step() with caller-filled ViewDetections is the "bring your own perception" path.
 #pragma once
 
@@ -25,6 +25,7 @@
 
 #include "lwit/detections.h"
 #include "lwit/executor.h"
+#include "lwit/export.h"
 #include "lwit/model_file.h"
 #include "lwit/sizes.h"
 #include "lwit/status.h"
@@ -152,7 +153,7 @@ struct PolicyWeights {
   ActionKind action_kinds[kActions];
 };
 
-class Policy {
+class LWIT_API Policy {
  public:
   // Binds every policy tensor of model and computes the tables into tables_memory (at
   // least kPolicyTablesBytes, any alignment). Both must stay alive and unchanged while this
