@@ -429,4 +429,19 @@ Status Agent::step_detections(const ViewDetections* views, const float* center_m
   return Status::Ok();
 }
 
+const char* Agent::action_name(int action) const {
+  if (!state_ || action < 0 || action >= kActions) return "";
+  return state_->names.bytes + state_->names.action_at[action];
+}
+
+const char* Agent::object_name(int object) const {
+  if (!state_ || object < 0 || object >= kC) return "";
+  return state_->names.bytes + state_->names.object_at[object];
+}
+
+ActionKind Agent::action_kind(int action) const {
+  if (!state_ || action < 0 || action >= kActions) return ActionKind::kVirtual;
+  return policy_.weights().action_kinds[action];
+}
+
 }  // namespace lwit

@@ -20,7 +20,10 @@ enum class StatusCode : int {
   kInternal,
 };
 
-struct [[nodiscard]] LWIT_API Status {
+// [[nodiscard]]: an ignored status is a compile error in -Werror builds. (Declared apart
+// from the definition: GCC takes no C++ attribute after LWIT_API's __attribute__.)
+struct [[nodiscard]] Status;
+struct LWIT_API Status {
   StatusCode code = StatusCode::kOk;
   char message[200] = {};
 
