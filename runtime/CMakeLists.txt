@@ -26,7 +26,9 @@ set(LWIT_KERNEL_ISAS plain)
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
   set(LWIT_KERNEL_ISAS avx512 avx2 plain)
   set(LWIT_ISA_FLAGS_avx2 -mavx2 -mfma)
-  set(LWIT_ISA_FLAGS_avx512 -mavx512f -mfma)
+  # AVX-512BW too: with it the NMS suppression loop vectorises at 16 lanes (its byte flags);
+  # every AVX-512 CPU since Skylake-SP has it (kernel_table.cpp requires it for the family).
+  set(LWIT_ISA_FLAGS_avx512 -mavx512f -mavx512bw -mfma)
 elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
   set(LWIT_KERNEL_ISAS neon plain)
   set(LWIT_ISA_FLAGS_neon "")

@@ -25,7 +25,7 @@ uint32_t required_features(Isa isa) {
   switch (isa) {
     case Isa::kPlain: return 0;
     case Isa::kAvx2: return kCpuAvx2;
-    case Isa::kAvx512: return kCpuAvx512 | kCpuAvx2;
+    case Isa::kAvx512: return kCpuAvx512 | kCpuAvx512Bw | kCpuAvx2;
     case Isa::kNeon: return kCpuNeon;
   }
   return 0;

@@ -18,8 +18,8 @@
 #include <cstdint>
 
 #if defined(LWIT_SIMD_AVX512)
-#if !defined(__AVX512F__)
-#error "LWIT_SIMD_AVX512 needs -mavx512f"
+#if !defined(__AVX512F__) || !defined(__AVX512BW__)
+#error "LWIT_SIMD_AVX512 needs -mavx512f -mavx512bw"
 #endif
 #include <immintrin.h>
 #define LWIT_SIMD_NS avx512
