@@ -14,11 +14,13 @@ struct Image {
   std::vector<uint8_t> pixels;  // row-major, interleaved
 };
 
-// Loads any image stb_image reads (PNG, JPEG, ...) as 8-bit RGB. Grayscale and RGBA files
-// are refused (a frame must be RGB): the error names the file and what is wrong.
+// Loads a PNG or JPEG file as 8-bit RGB (other formats are refused by their signature, before
+// any decoder runs). Grayscale and RGBA files are refused (a frame must be RGB): the error
+// names the file and what is wrong.
 bool load_rgb_image(const std::string& path, Image* out, std::string* error);
 
-// load_rgb_image + the frame size check: width x height must be exactly 300 x 300 (kW x kH).
+// load_rgb_image + the frame size check: width x height must be exactly 300 x 300 (kW x kH),
+// as the file's header declares it, checked before decoding (no image bomb is decoded).
 bool load_frame_image(const std::string& path, Image* out, std::string* error);
 
 // Writes image (1-4 channels: gray, gray+alpha, RGB, RGBA) as PNG.

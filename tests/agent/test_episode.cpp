@@ -126,6 +126,45 @@ TEST_CASE("images: PNG round trip, and refusals naming the file") {
   CHECK(error == dir / "none.png" + ": cannot open image");
 }
 
+// Fuzz findings (fuzz/fuzz_image.cpp): stb_image's PNM header parser overflows a signed int
+// on a long number (UB), and a small PNG that declares 18000 x 18000 was decoded in full
+// (about 1 GB) before the frame size check. Only PNG and JPEG reach a decoder now, and the
+// size is checked from the header first.
+TEST_CASE("images: other formats are refused by signature, the size before decoding") {
+  TempDir dir;
+  lwit_io::Image back;
+  std::string error;
+  write_text(dir / "pnm.png", std::string("P6\t1\t\t\t\t4444461111111\t1\t\t", 25));
+  CHECK_FALSE(lwit_io::load_frame_image(dir / "pnm.png", &back, &error));
+  CHECK(error == dir / "pnm.png" + ": not a readable image (not PNG or JPEG)");
+  write_text(dir / "gif.png", "GIF89a");
+  CHECK_FALSE(lwit_io::load_frame_image(dir / "gif.png", &back, &error));
+  CHECK(error == dir / "gif.png" + ": not a readable image (not PNG or JPEG)");
+
+  // A 300 x 1 PNG whose IHDR then says 18000 x 18000 (stb_image does not check CRCs).
+  write_image(dir / "bomb.png", 300, 1, 3);
+  std::FILE* f = std::fopen((dir / "bomb.png").c_str(), "r+b");
+  REQUIRE(f != nullptr);
+  const unsigned char size[8] = {0, 0, 0x46, 0x50, 0, 0, 0x46, 0x50};  // 18000, 18000 big-endian
+  REQUIRE(std::fseek(f, 16, SEEK_SET) == 0);
+  REQUIRE(std::fwrite(size, 1, sizeof(size), f) == sizeof(size));
+  REQUIRE(std::fclose(f) == 0);
+  CHECK_FALSE(lwit_io::load_frame_image(dir / "bomb.png", &back, &error));
+  CHECK(error == dir / "bomb.png" + ": image is 18000x18000, expected 300x300");
+  CHECK(back.pixels.empty());
+
+  // A 300 x 300 JPEG whose DHT segment declares 300+ codes in one table: Debian's stb_image
+  // writes past its 257-entry size list on it.
+  const std::string dht = LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_image/jpeg_dht_over_256_codes.jpg";
+  CHECK_FALSE(lwit_io::load_frame_image(dht, &back, &error));
+  CHECK(error == dht + ": not a readable image (a JPEG Huffman table has more than 256 codes)");
+
+  // An unknown critical PNG chunk: stb_image's reason quotes the chunk type's bytes.
+  const std::string chunk = LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_image/png_chunk_type_in_message.png";
+  CHECK_FALSE(lwit_io::load_frame_image(chunk, &back, &error));
+  CHECK(error == chunk + ": cannot decode image (???? PNG chunk not known)");
+}
+
 TEST_CASE("mapped file: maps contents read-only, clean errors") {
   TempDir dir;
   write_text(dir / "w.bin", "0123456789");
