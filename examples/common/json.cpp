@@ -31,6 +31,11 @@ class Parser {
               ": " + why;
     return false;
   }
+  // c as it may appear in a one-line message (control characters escaped).
+  static std::string shown(char c) {
+    const std::string q = json_quote(std::string(1, c));
+    return q.substr(1, q.size() - 2);
+  }
   char peek() const { return i_ < s_.size() ? s_[i_] : '\0'; }
   bool at_end() const { return i_ >= s_.size(); }
   void advance() {
@@ -66,7 +71,7 @@ class Parser {
     if (literal("true")) { v->type = JsonValue::Type::kBool; v->boolean = true; return true; }
     if (literal("false")) { v->type = JsonValue::Type::kBool; v->boolean = false; return true; }
     if (literal("null")) { v->type = JsonValue::Type::kNull; return true; }
-    return fail(std::string("unexpected character '") + c + "', expected a value");
+    return fail("unexpected character '" + shown(c) + "', expected a value");
   }
 
   bool parse_object(JsonValue* v, int depth) {
@@ -80,10 +85,10 @@ class Parser {
       std::string key;
       if (!parse_string(&key)) return false;
       for (const auto& member : v->object) {
-        if (member.first == key) return fail("duplicate key \"" + key + "\"");
+        if (member.first == key) return fail("duplicate key " + json_quote(key));
       }
       skip_space();
-      if (peek() != ':') return fail("expected ':' after the key \"" + key + "\"");
+      if (peek() != ':') return fail("expected ':' after the key " + json_quote(key));
       advance();
       skip_space();
       v->object.emplace_back(key, JsonValue());
@@ -187,7 +192,7 @@ class Parser {
           break;
         }
         default:
-          return fail(std::string("unknown escape '\\") + e + "'");
+          return fail("unknown escape '\\" + shown(e) + "'");
       }
     }
   }

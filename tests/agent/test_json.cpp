@@ -58,6 +58,18 @@ TEST_CASE("malformed JSON is refused with line and column") {
   CHECK(parse_error(std::string(100, '[')).find("nesting deeper") != std::string::npos);
 }
 
+// Found by fuzz/fuzz_json.cpp: keys and characters from the input were echoed raw, so an
+// escaped newline in a key broke the message over two lines.
+TEST_CASE("refusals stay on one line whatever they echo from the input") {
+  const std::string cases[] = {"{\"a\\nb\": 1, \"a\\nb\": 2}", "{\"a\\nb\" 1}", "[\"\\\n\"]",
+                               std::string("[\x01]"), "[\"\\\x1b\"]"};
+  for (const std::string& text : cases) {
+    const std::string error = parse_error(text);
+    CHECK(!error.empty());
+    CHECK(error.find_first_of("\n\r\x01\x1b") == std::string::npos);
+  }
+}
+
 TEST_CASE("writer: commas, escapes, %.9g floats that round-trip") {
   const float p[3] = {0.1f, 1.0f / 3.0f, 1e-20f};
   lwit_io::JsonWriter w;
