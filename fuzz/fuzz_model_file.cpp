@@ -38,7 +38,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
   const Baseline& base = baseline();
   // The format needs 64-byte alignment (an mmap gives it): copy into an exact-size buffer
   // so that ASan sees any read past the end.
-  uint8_t* file = static_cast<uint8_t*>(aligned_alloc(64, (size + 63) / 64 * 64 + 64));
+  void* buffer = nullptr;
+  if (posix_memalign(&buffer, 64, size ? size : 1) != 0) lwit_fuzz::die("out of memory");
+  uint8_t* file = static_cast<uint8_t*>(buffer);
   if (size) std::memcpy(file, data, size);
   for (bool verify : {true, false}) {
     // Byte copy (padding included), so that the comparison below is byte-exact.

@@ -45,8 +45,9 @@ for t in "${targets[@]}"; do
     continue
   fi
   mkdir -p "$build/corpus/$t"
-  # The first input also pays the target's set-up (e.g. binding the policy under ASan).
-  if "$build/bin/$t" -max_total_time="$seconds" -timeout=120 -rss_limit_mb=2560 -print_final_stats=1 \
+  # The first input also pays the set-up (binding the policy); a policy step takes seconds
+  # under the sanitizers and coverage instrumentation, so only a hang of minutes is a finding.
+  if "$build/bin/$t" -max_total_time="$seconds" -timeout=600 -rss_limit_mb=2560 -print_final_stats=1 \
        -artifact_prefix="$build/findings/$t-" "$build/corpus/$t" "$build/seeds/$t" >"$log" 2>&1; then
     runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log")
     cov=$(grep -E '^#[0-9]+.*(DONE|cov:)' "$log" | tail -1 | grep -oE 'cov: [0-9]+ ft: [0-9]+')
