@@ -145,14 +145,16 @@ def text_seeds(fixtures, out):
     for i, doc in enumerate(docs):
         put(out, f"episode_{i}.txt", "\n".join([doc["goal"]] + doc["instructions"]))
     cases = json.loads((fixtures / "policy" / "tokenizer_cases.json").read_text())
-    for i, case in enumerate(cases):
+    for i, case in enumerate(cases[:4]):  # few: each begin_episode is seconds under the sanitizers
         put(out, f"tokenizer_{i}.txt", case["text"] + "\n" + case["text"])
 
 
 def detection_seeds(fixtures, out):
     """fuzz_step_detections' binary layout (fuzz/fuzz_step_detections.cpp) from the fixture
     episodes' first frames: flags, counts, rows (box, label, score), then the feature pool."""
-    for ep in fixture_episodes(fixtures):
+    # Few seeds: each step is seconds under the sanitizers. One step with one instruction per
+    # episode; masks, four steps and three instructions on the first one only.
+    for n, ep in enumerate(fixture_episodes(fixtures)):
         doc = json.loads((ep / "episode.json").read_text())
         frame = doc["frames"][0]["detections"]
         views = []
@@ -160,7 +162,7 @@ def detection_seeds(fixtures, out):
             prefix = ep / frame[view]
             load = lambda field: np.load(f"{prefix}.{field}.npy")
             views.append((load("boxes"), load("labels"), load("scores"), load("features")))
-        for flags in (0b0000, 0b0111, 0b1010):
+        for flags in (0b0000, 0b1111) if n == 0 else (0b0000,):
             data = bytearray([flags] + [len(v[2]) for v in views])
             for boxes, labels, scores, _ in views:
                 for i in range(len(scores)):
