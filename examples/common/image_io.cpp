@@ -69,6 +69,49 @@ const char* channels_name(int channels) {
   return channels == 1 ? "grayscale" : channels == 2 ? "grayscale+alpha" : "RGBA";
 }
 
+// False when a JPEG's DHT segment declares more than 256 Huffman codes in one table.
+// Debian's stb_image (git 2022-09-08) then writes past its 257-entry size list (found by
+// fuzz/fuzz_image.cpp), before SOF as well as between scans, so every marker segment of the
+// file is walked the way stb_image finds them.
+bool jpeg_huffman_tables_fit(const std::vector<uint8_t>& d) {
+  std::size_t i = 0;
+  const std::size_t n = d.size();
+  while (i < n) {
+    if (d[i++] != 0xFF) continue;  // entropy-coded data between markers
+    while (i < n && d[i] == 0xFF) ++i;
+    if (i >= n) break;
+    const uint8_t m = d[i++];
+    // No length: stuffed 0x00, TEM, RSTn, SOI, EOI.
+    if (m == 0x00 || m == 0x01 || (m >= 0xD0 && m <= 0xD9)) continue;
+    if (i + 2 > n) break;
+    long left = (long(d[i]) << 8 | d[i + 1]) - 2;
+    i += 2;
+    if (m != 0xC4) {
+      if (left > 0) i += std::size_t(left);
+      continue;
+    }
+    while (left > 0 && i + 17 <= n) {  // one table: class/id, 16 counts, their values
+      int codes = 0;
+      for (int k = 1; k <= 16; ++k) codes += d[i + k];
+      if (codes > 256) return false;
+      i += 17 + std::size_t(codes);
+      left -= 17 + codes;
+    }
+  }
+  return true;
+}
+
+// stb_image's failure reason, printable ASCII only: some reasons hold bytes of the file
+// (an unknown PNG chunk's type), which must not break the one-line message.
+std::string stb_reason() {
+  const char* why = stbi_failure_reason();
+  std::string r = why ? why : "unknown reason";
+  for (char& c : r) {
+    if (c < 0x20 || c > 0x7E) c = '?';
+  }
+  return r;
+}
+
 }  // namespace
 
 bool decode_rgb_image(const std::vector<uint8_t>& data, const std::string& path, int want_width,
@@ -82,7 +125,7 @@ bool decode_rgb_image(const std::vector<uint8_t>& data, const std::string& path,
   const int bytes = static_cast<int>(data.size());
   int w = 0, h = 0, channels = 0;
   if (!stbi_info_from_memory(data.data(), bytes, &w, &h, &channels)) {
-    *error = path + ": not a readable image (" + stbi_failure_reason() + ")";
+    *error = path + ": not a readable image (" + stb_reason() + ")";
     return false;
   }
   if ((want_width > 0 && w != want_width) || (want_height > 0 && h != want_height)) {
@@ -100,10 +143,14 @@ bool decode_rgb_image(const std::vector<uint8_t>& data, const std::string& path,
     *error = path + ": " + why;
     return false;
   }
+  if (!png && !jpeg_huffman_tables_fit(data)) {
+    *error = path + ": not a readable image (a JPEG Huffman table has more than 256 codes)";
+    return false;
+  }
   int dw = 0, dh = 0, dc = 0;
   uint8_t* pixels = stbi_load_from_memory(data.data(), bytes, &dw, &dh, &dc, 3);
   if (!pixels) {
-    *error = path + ": cannot decode image (" + stbi_failure_reason() + ")";
+    *error = path + ": cannot decode image (" + stb_reason() + ")";
     return false;
   }
   if (dw != w || dh != h) {  // the header and the decoder disagree

@@ -38,10 +38,13 @@ Status MappedModel::open(const char* path) {
   // O_NONBLOCK: a FIFO at the path must not block the open (it is then refused as not regular).
   const int fd = ::open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
   if (fd < 0) return Status::Error(StatusCode::kInvalidArgument, "%s: cannot open: %s", path, std::strerror(errno));
-  struct stat st;
+  struct stat st {};
   if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
     ::close(fd);
-    return Status::Error(StatusCode::kInvalidArgument, "%s: not a regular file", path);
+    const mode_t m = st.st_mode;
+    const char* kind = S_ISDIR(m) ? "a directory" : S_ISFIFO(m) ? "a FIFO" : S_ISCHR(m) ? "a character device"
+                       : S_ISBLK(m) ? "a block device" : S_ISSOCK(m) ? "a socket" : "unknown type";
+    return Status::Error(StatusCode::kInvalidArgument, "%s: not a regular file (%s)", path, kind);
   }
   if (st.st_size == 0) {
     ::close(fd);

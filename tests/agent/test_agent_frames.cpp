@@ -158,8 +158,10 @@ TEST_CASE("whole episodes from frames: no heap allocation, identical across layo
   CHECK(concurrent_views->workspace_high_water() <= lwit::kAgentConcurrentWorkspaceBytes);
   // The second detector arena was used: the concurrent layout is needed, not just allowed.
   CHECK(concurrent_views->workspace_high_water() > lwit::kAgentWorkspaceBytes);
-  // The plan (agent_plan.h) is the memory the step really uses: its high-water mark is the
-  // measured one, in both layouts.
-  CHECK(serial_views->workspace_high_water() == lwit::agent_plan::kRequired);
-  CHECK(concurrent_views->workspace_high_water() == lwit::agent_plan::kRequiredConcurrent);
+  // The plan (agent_plan.h) bounds what the step really uses, in both layouts. Not equal:
+  // the detector's own budget formulas (kDetectorArenaBytes, ...) are upper bounds.
+  CHECK(serial_views->workspace_high_water() <= lwit::agent_plan::kRequired);
+  CHECK(concurrent_views->workspace_high_water() <= lwit::agent_plan::kRequiredConcurrent);
+  MESSAGE("plan minus measured: serial ", lwit::agent_plan::kRequired - serial_views->workspace_high_water(),
+          " bytes, concurrent ", lwit::agent_plan::kRequiredConcurrent - concurrent_views->workspace_high_water());
 }
