@@ -81,6 +81,19 @@ endif()
 if(LWIT_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+# python/: the Python module `import lwit` (pybind11), after tests/ (its test uses the
+# fixtures defined there). On by default when lwit is the top-level project; built only when
+# pybind11 and Python's headers are found (it says so). Not in sanitizer or cross builds
+# (the host's Python cannot load those).
+if(LWIT_TOP_LEVEL AND NOT LWIT_SANITIZE AND NOT CMAKE_CROSSCOMPILING)
+  set(LWIT_PYTHON_DEFAULT ON)
+else()
+  set(LWIT_PYTHON_DEFAULT OFF)
+endif()
+option(LWIT_BUILD_PYTHON "Build the Python module (python/; needs pybind11 and lwit_io)" ${LWIT_PYTHON_DEFAULT})
+if(LWIT_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 if(LWIT_INSTALL)
   include(cmake/install.cmake)
 endif()

@@ -12,6 +12,8 @@ PACKAGES=(
   build-essential cmake git pkg-config
   libeigen3-dev libstb-dev doctest-dev libbenchmark-dev
   python3-numpy python3-torch python3-torchvision
+  # The Python module (python/): pybind11 and the headers of Debian's python3.
+  pybind11-dev python3-pybind11 python3-dev
   # Without it Debian's torch falls back to the reference BLAS and runs ~12x slower.
   libopenblas0-pthread
 )
