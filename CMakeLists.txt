@@ -28,14 +28,13 @@ option(LWIT_BUILD_EXAMPLES "Build lwit-run (needs lwit_io: LWIT_BUILD_IO)" ${LWI
 option(LWIT_WERROR "Treat warnings in lwit's own code as errors" ${LWIT_TOP_LEVEL})
 option(LWIT_INSTALL "Generate lwit's install rules (headers, libraries, CMake and pkg-config files)" ON)
 # BUILD_SHARED_LIBS (CMake's own switch) makes liblwit and liblwit_threads shared libraries.
+option(LWIT_BUILD_FUZZ "Build the libFuzzer targets of fuzz/ (needs clang; ASan+UBSan everywhere)" OFF)
 set(LWIT_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with torch and torchvision (Debian's)")
 
 # lwit's own programs and libraries (this directory scope only, not the consumer's).
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
-
-find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 # Flags for every target of ours (not for third-party headers).
 add_library(lwit_warnings INTERFACE)
@@ -52,6 +51,18 @@ if(LWIT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize=vptr -fno-sanitize-recover=undefined
     -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(LWIT_BUILD_FUZZ)
+  # Every target of this build is instrumented for libFuzzer's coverage and sanitized, so
+  # that a finding anywhere under a fuzz target stops it (fuzz/CMakeLists.txt).
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "LWIT_BUILD_FUZZ needs clang (libFuzzer): configure with "
+      "CC=clang CXX=clang++ (scripts/fuzz.sh does)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined,float-cast-overflow
+    -fno-sanitize=vptr -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 
 include(GNUInstallDirs)
@@ -77,6 +88,9 @@ endif()
 if(LWIT_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(LWIT_BUILD_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 if(LWIT_BUILD_BENCH)
   add_subdirectory(bench)

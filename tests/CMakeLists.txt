@@ -8,7 +8,7 @@ find_package(doctest REQUIRED)
 set(LWIT_FIXTURES_DIR ${PROJECT_BINARY_DIR}/fixtures CACHE PATH "Where generated reference data goes")
 set(LWIT_CONVERTERS_DIR ${PROJECT_SOURCE_DIR}/converters)
 
-# Shared test support: doctest main + allocation counting.
+# Shared test support: doctest main, allocation counting, the harness (test_harness.h).
 add_library(lwit_test_support STATIC
   support/doctest_main.cpp
   support/alloc_counter.cpp)
@@ -29,8 +29,7 @@ function(lwit_add_doctest name)
   endforeach()
   list(TRANSFORM T_LIBS REPLACE "^lwit_threads$" lwit_threads_internal)
   add_executable(${name} ${T_SOURCES})
-  target_link_libraries(${name} PRIVATE lwit_test_support lwit_internal lwit_warnings Eigen3::Eigen
-    ${T_LIBS})
+  target_link_libraries(${name} PRIVATE lwit_test_support lwit_internal lwit_warnings ${T_LIBS})
   target_compile_definitions(${name} PRIVATE
     LWIT_FIXTURES_DIR="${LWIT_FIXTURES_DIR}" LWIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_test(NAME ${name} COMMAND ${name})
@@ -49,7 +48,7 @@ function(lwit_add_pytest name script)
     ENVIRONMENT "PYTHONPATH=${LWIT_CONVERTERS_DIR};LWIT_FIXTURES_DIR=${LWIT_FIXTURES_DIR};LWIT_BUILD_DIR=${PROJECT_BINARY_DIR}")
 endfunction()
 
-foreach(area weights threads converter detector policy agent memory package)
+foreach(area weights threads kernels converter detector policy agent frames api memory package)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()

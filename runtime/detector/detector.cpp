@@ -27,8 +27,7 @@ Status bind_detector(const ModelFile& model, DetectorWeights* out) {
   LWIT_RETURN_IF_ERROR(bind_box_head(model, &out->box_head));
   LWIT_RETURN_IF_ERROR(bind_mask_head(model, &out->mask_head));
   // Every setting is assigned here, those not in the file (min_size) from the configs'
-  // defaults: *out may be raw memory (the agent's zeroed workspace), where the member
-  // initialisers never ran.
+  // defaults, so that binding does not depend on how *out was constructed.
   RpnConfig& rpn = out->rpn_config;
   rpn = RpnConfig();
   rpn.pre_nms_top_n = int(meta.rpn_pre_nms_top_n);
@@ -89,34 +88,22 @@ Status allocate_and_propose(const DetectorWeights& weights, const FpnFeatures& p
 
 }  // namespace
 
-Status detect_from_pyramid(const DetectorWeights& weights, const FpnFeatures& pyramid, Arena& arena,
-                           Executor& executor, ViewDetections* out, DetectorContext* context) {
-  if (out == nullptr || context == nullptr) {
-    return Status::Error(StatusCode::kInvalidArgument, "detect: null output or context");
-  }
-  const std::size_t mark = arena.mark();
-  Proposals* proposals = nullptr;
-  Status status = allocate_and_propose(weights, pyramid, arena, executor, &proposals);
-  if (status.ok()) status = box_branch(weights, pyramid, *proposals, arena, executor, out, context);
-  arena.release(mark);
-  if (!status.ok()) {
-    out->count = 0;
-    context->count = 0;
-  }
-  return status;
-}
-
-Status detect_proposals(const DetectorWeights& weights, const uint8_t* rgb, Arena& arena, Executor& executor,
+Status detect_proposals(const DetectorWeights& weights, const Frame& frame, Arena& arena, Executor& executor,
                         ViewProposals* out) {
-  if (rgb == nullptr || out == nullptr) {
+  if (frame.data == nullptr || out == nullptr) {
     return Status::Error(StatusCode::kInvalidArgument, "detect: null frame or output");
+  }
+  LWIT_RETURN_IF_ERROR(check_frame(frame, "detect: frame"));
+  if (frame.width != kW || frame.height != kH) {
+    return Status::Error(StatusCode::kInvalidArgument, "detect: frame is %dx%d, the detector takes %dx%d",
+                         frame.width, frame.height, kW, kH);
   }
   const std::size_t start = arena.mark();
   float* image = arena.alloc<float>(kPreprocessedFloats);
   if (image == nullptr) {
     return Status::Error(StatusCode::kWorkspaceTooSmall, "detect: workspace too small for the image");
   }
-  preprocess_frame(rgb, weights.image_mean, weights.image_std, image);
+  preprocess_frame(frame, weights.image_mean, weights.image_std, image);
   FpnFeatures pyramid;
   Proposals* proposals = nullptr;
   Status status = run_trunk(weights.trunk, image, arena, executor, &pyramid);
@@ -143,13 +130,13 @@ Status detect_boxes(const DetectorWeights& weights, const ViewProposals& view, A
   return Status::Ok();
 }
 
-Status detect(const DetectorWeights& weights, const uint8_t* rgb, Arena& arena, Executor& executor,
+Status detect(const DetectorWeights& weights, const Frame& frame, Arena& arena, Executor& executor,
               ViewDetections* out, DetectorContext* context) {
-  if (rgb == nullptr || out == nullptr || context == nullptr) {
+  if (frame.data == nullptr || out == nullptr || context == nullptr) {
     return Status::Error(StatusCode::kInvalidArgument, "detect: null frame, output or context");
   }
   ViewProposals view;
-  LWIT_RETURN_IF_ERROR(detect_proposals(weights, rgb, arena, executor, &view));
+  LWIT_RETURN_IF_ERROR(detect_proposals(weights, frame, arena, executor, &view));
   // The proposals are released after the box branch, leaving the image and the pyramid
   // (the context).
   const Status status = detect_boxes(weights, view, arena, executor, out, context);
@@ -184,7 +171,7 @@ Status mask_for(const DetectorWeights& weights, const DetectorContext& context, 
 
 Status all_masks(const DetectorWeights& weights, const DetectorContext& context, Arena& arena,
                  Executor& executor, float* probabilities, uint8_t* binary) {
-  const std::size_t mark = arena.mark();
+  const ArenaScope scope(arena);
   const std::size_t pixels = std::size_t(kH) * kW;
   float* small = arena.alloc<float>(std::size_t(context.count > 0 ? context.count : 1) * kMaskSide * kMaskSide);
   if (small == nullptr) {
@@ -218,7 +205,6 @@ Status all_masks(const DetectorWeights& weights, const DetectorContext& context,
   } else if (status.ok() && binary != nullptr) {
     paste(0, context.count);
   }
-  arena.release(mark);
   return status;
 }
 

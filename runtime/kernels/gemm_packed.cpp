@@ -3,6 +3,7 @@
 #include <cstdint>
 
 #include "kernels/gemm_body.h"
+#include "kernels/kernel_table.h"
 
 namespace lwit {
 namespace gemm_detail {
@@ -33,12 +34,12 @@ Status check_operands(int M, int N, int K, const float* A, int lda, float* C, in
 // the body runs every (row block, panel group) item. p.packed / p.panel_stride locate the
 // block's first panel: set here for the scratch block, by `locate` for a prepacked B.
 // panel_major orders the items panel group first: a prepacked B block is read from memory,
-// not freshly packed into L2, so each thread keeps only its own panel groups there (with one
-// thread, row-major order thrashed L2 on fc6: 216 -> 181 ms). Packed blocks keep row order.
+// not freshly packed into L2, so each thread keeps only its own panel groups there (row-major
+// order thrashes L2 on fc6). Packed blocks keep row order.
 template <typename Pack, typename Locate>
 void run_blocks(GemmBlock& p, Executor& executor, int block_n, int block_k, bool panel_major,
                 const Pack& pack, const Locate& locate) {
-  const GemmBody& body = active_gemm_body();
+  const GemmBody& body = *kernels::kernel_table().gemm;
   const int row_blocks = (p.M + body.mr - 1) / body.mr;
   for (p.n0 = 0; p.n0 < p.N; p.n0 += block_n) {
     p.nc = p.N - p.n0 < block_n ? p.N - p.n0 : block_n;

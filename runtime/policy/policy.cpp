@@ -3,6 +3,7 @@
 // episode (COMPLETE advances m and reruns on the same detections).
 #include "lwit/policy.h"
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 
@@ -21,6 +22,44 @@ namespace lwit {
 namespace {
 
 constexpr int kIdsPerText = kTMax + 1;  // tokens + <<goal>>
+
+// The caller's detections (step_detections) may hold anything: refuses what would give
+// non-finite or meaningless probabilities (detector outputs are always within these).
+Status check_views(const ViewDetections* views) {
+  for (int k = 0; k < kK; ++k) {
+    const ViewDetections& v = views[k];
+    if (v.count < 0 || v.count > kN) {
+      return Status::Error(StatusCode::kBadInput, "view %d: %d detections, expected 0..%d", k,
+                           v.count, kN);
+    }
+    for (int n = 0; n < v.count; ++n) {
+      if (v.labels[n] < 1 || v.labels[n] >= kC) {
+        return Status::Error(StatusCode::kBadInput, "view %d detection %d: label %d, expected 1..%d",
+                             k, n, static_cast<int>(v.labels[n]), kC - 1);
+      }
+      if (!(v.scores[n] >= 0.0f && v.scores[n] <= 1.0f)) {
+        return Status::Error(StatusCode::kBadInput, "view %d detection %d: score %g, expected 0..1",
+                             k, n, static_cast<double>(v.scores[n]));
+      }
+      for (int c = 0; c < 4; ++c) {
+        if (!(std::fabs(v.boxes[n][c]) <= kMaxDetectionBoxCoordinate)) {
+          return Status::Error(StatusCode::kBadInput, "view %d detection %d: box coordinate %g, "
+                               "expected finite, |x| <= %g", k, n, static_cast<double>(v.boxes[n][c]),
+                               static_cast<double>(kMaxDetectionBoxCoordinate));
+        }
+      }
+      for (int f = 0; f < kF; ++f) {
+        if (!(std::fabs(v.features[n][f]) <= kMaxDetectionFeature)) {
+          return Status::Error(StatusCode::kBadInput, "view %d detection %d: feature %d is %g, "
+                               "expected finite, |x| <= %g", k, n, f,
+                               static_cast<double>(v.features[n][f]),
+                               static_cast<double>(kMaxDetectionFeature));
+        }
+      }
+    }
+  }
+  return Status::Ok();
+}
 
 // What begin_episode() and step() take from the workspace (every allocation may lose up to
 // kAlignment bytes to alignment), checked against the public constant.
@@ -51,6 +90,15 @@ Status workspace_too_small(const char* what, std::size_t bytes) {
 Status Policy::begin_episode(const char* goal, const char* const* instructions, int count,
                              void* workspace, std::size_t workspace_bytes, Executor& executor,
                              int* unknown_words) {
+  UnknownWords words;
+  LWIT_RETURN_IF_ERROR(begin_episode(goal, instructions, count, workspace, workspace_bytes, executor, &words));
+  if (unknown_words != nullptr) *unknown_words = words.count;
+  return Status::Ok();
+}
+
+Status Policy::begin_episode(const char* goal, const char* const* instructions, int count,
+                             void* workspace, std::size_t workspace_bytes, Executor& executor,
+                             UnknownWords* unknown_words) {
   if (!bound()) return Status::Error(StatusCode::kInvalidArgument, "policy: no weights bound");
   if (workspace == nullptr) return Status::Error(StatusCode::kInvalidArgument, "policy: workspace is null");
   if (count < 1) return Status::Error(StatusCode::kBadInput, "episode has no instructions");
@@ -70,23 +118,22 @@ Status Policy::begin_episode(const char* goal, const char* const* instructions, 
   if (arena.failed()) return workspace_too_small("begin_episode", workspace_bytes);
 
   const VocabSpecials specials = find_vocab_specials(*model_);
-  int unknown = 0;
+  UnknownWords unknown;
   LWIT_RETURN_IF_ERROR(encode_text(*model_, specials, goal, true, "goal", lower, longest_word_, ids,
-                                   &id_count[0], &unknown));
+                                   &id_count[0], -1, &unknown));
   for (int i = 0; i < count; ++i) {
     char what[32];
     std::snprintf(what, sizeof(what), "instruction %d", i);
     LWIT_RETURN_IF_ERROR(encode_text(*model_, specials, instructions[i], false, what, lower,
                                      longest_word_, ids + (i + 1) * kIdsPerText, &id_count[i + 1],
-                                     &unknown));
+                                     i, &unknown));
   }
   const int32_t* sequences[kLMax + 1];
   for (int i = 0; i <= count; ++i) sequences[i] = ids + i * kIdsPerText;
-  if (!encode_sequences(weights_, weights_.enc_goal, sequences, id_count, 1, encoded, arena, executor) ||
-      !encode_sequences(weights_, weights_.enc_instr, sequences + 1, id_count + 1, count,
-                        encoded + kD, arena, executor)) {
-    return workspace_too_small("begin_episode", workspace_bytes);
-  }
+  LWIT_RETURN_IF_ERROR(encode_sequences(weights_, weights_.enc_goal, sequences, id_count, 1,
+                                        encoded, arena, executor));
+  LWIT_RETURN_IF_ERROR(encode_sequences(weights_, weights_.enc_instr, sequences + 1, id_count + 1,
+                                        count, encoded + kD, arena, executor));
 
   // Commit.
   std::memset(&state_, 0, sizeof(state_));
@@ -107,12 +154,7 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
   }
   if (!state_.active) return Status::Error(StatusCode::kInvalidArgument, "policy step: no episode begun");
   if (state_.done) return Status::Error(StatusCode::kEpisodeDone, "policy step: the episode is done");
-  for (int k = 0; k < kK; ++k) {
-    if (views[k].count < 0 || views[k].count > kN) {
-      return Status::Error(StatusCode::kBadInput, "view %d: %d detections, expected 0..%d", k,
-                           views[k].count, kN);
-    }
-  }
+  LWIT_RETURN_IF_ERROR(check_views(views));
 
   Arena arena(workspace, workspace_bytes);
   float* gates = arena.alloc<float>(4 * kD);
@@ -153,9 +195,8 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
                   sizeof(float) * kF * views[k].count);
       row += views[k].count;
     }
-    // Cannot fail: the sizes are valid and the scratch was reserved above.
-    gemm(kD, total, kF, weights_.vis_proj.weight, kF, features, kF, true, projected_t, total,
-         relu_bias, arena, executor);
+    LWIT_RETURN_IF_ERROR(gemm(kD, total, kF, weights_.vis_proj.weight, kF, features, kF, true,
+                              projected_t, total, relu_bias, arena, executor));
   }
 
   result->done = false;
@@ -176,17 +217,20 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
     instruction_decoder_step(weights_, *tables_, s, state_, rec.p_instr_action,
                              rec.p_instr_object, gates, executor);
     substitute_nav(weights_, rec.p_instr_action, rec.p_instr_object, state_.prev_instr_action, q_a, q_o);
-    // The stages cannot fail: their scratch was reserved above.
-    hier_attention(projected, state_, v_t, rec.view_gate, arena);
-    action_decoder_step(weights_, v_t, q_a, q_o, state_, rec.p_action, arena, executor);
+    // The stages' scratch was reserved above, so these checks never fire after the episode
+    // state has started to change.
+    LWIT_RETURN_IF_ERROR(hier_attention(projected, state_, v_t, rec.view_gate, arena));
+    LWIT_RETURN_IF_ERROR(
+        action_decoder_step(weights_, v_t, q_a, q_o, state_, rec.p_action, arena, executor));
     rec.action = argmax(rec.p_action, kActions);
     rec.object = state_.prev_instr_object;
     rec.mask_det = -1;
     rec.p_mask_count = 0;
     if (weights_.action_kinds[rec.action] == ActionKind::kManip && views[kCenter].count > 0) {
-      mask_decoder(weights_, *tables_, projected.features_t + projected.first[kCenter],
-                   projected.columns, views[kCenter].count, s, q_a, q_o, rec.p_mask, arena,
-                   executor);
+      LWIT_RETURN_IF_ERROR(mask_decoder(weights_, *tables_,
+                                        projected.features_t + projected.first[kCenter],
+                                        projected.columns, views[kCenter].count, s, q_a, q_o,
+                                        rec.p_mask, arena, executor));
       rec.p_mask_count = views[kCenter].count;
       rec.mask_det = argmax(rec.p_mask, rec.p_mask_count);
     }

@@ -22,6 +22,16 @@ if(TARGET lwit-run)
     $<TARGET_FILE:lwit-run> ${LWIT_FIXTURES_DIR}/policy/policy.lwt
     ${LWIT_FIXTURES_DIR}/policy/episodes/mixed ${LWIT_AGENT_WORK}/errors)
   set_tests_properties(test_lwit_run_errors PROPERTIES FIXTURES_REQUIRED policy_ref)
+  # lwit-run on hostile input and faults (issue 11): special files, huge inputs, image bombs,
+  # bad texts and numbers, paths out of the episode, output symlinks, failed writes, SIGINT.
+  set(LWIT_HOSTILE_ARGS)
+  if(LWIT_SANITIZE)
+    set(LWIT_HOSTILE_ARGS --sanitized)
+  endif()
+  lwit_add_pytest(test_lwit_run_hostile ${CMAKE_CURRENT_SOURCE_DIR}/check_lwit_run_hostile.py
+    $<TARGET_FILE:lwit-run> ${LWIT_FIXTURES_DIR}/policy/policy.lwt
+    ${LWIT_FIXTURES_DIR}/policy/episodes/mixed ${LWIT_AGENT_WORK}/hostile ${LWIT_HOSTILE_ARGS})
+  set_tests_properties(test_lwit_run_hostile PROPERTIES FIXTURES_REQUIRED policy_ref TIMEOUT 900)
   # The whole pipeline: lwit-run on example episodes vs torchvision + the reference policy
   # (the first two frames of two episodes: 20 views; torchvision costs a second or more per view).
   lwit_add_pytest(test_pipeline ${CMAKE_CURRENT_SOURCE_DIR}/check_pipeline.py
@@ -30,3 +40,15 @@ if(TARGET lwit-run)
   set_tests_properties(test_pipeline PROPERTIES FIXTURES_REQUIRED model_ref
     LABELS "python;parity;slow" TIMEOUT 1200)
 endif()
+
+# Fault injection (policy_ref): workspace sizes and alignments, thread pools that get fewer
+# threads than asked, two agents in two threads on one mapped model.
+lwit_add_doctest(test_agent_faults SOURCES test_agent_faults.cpp
+  ${PROJECT_SOURCE_DIR}/tests/support/thread_start_faults.cpp
+  LIBS lwit_io lwit_threads ${CMAKE_DL_LIBS} LABELS agent FIXTURES policy_ref)
+# The same with frames (model_ref): misaligned workspaces, pools short of threads, two agents.
+lwit_add_doctest(test_agent_frames_faults SOURCES test_agent_frames_faults.cpp
+  ${PROJECT_SOURCE_DIR}/tests/support/thread_start_faults.cpp
+  LIBS lwit_io lwit_threads ${CMAKE_DL_LIBS} LABELS "agent;slow" FIXTURES model_ref)
+set_tests_properties(test_agent_faults PROPERTIES TIMEOUT 900)
+set_tests_properties(test_agent_frames_faults PROPERTIES TIMEOUT 1800)

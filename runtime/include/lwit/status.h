@@ -20,7 +20,7 @@ enum class StatusCode : int {
   kInternal,
 };
 
-struct LWIT_API Status {
+struct [[nodiscard]] LWIT_API Status {
   StatusCode code = StatusCode::kOk;
   char message[200] = {};
 
