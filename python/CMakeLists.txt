@@ -2,23 +2,18 @@
 # Python package (lwit/), both put into ${PROJECT_BINARY_DIR}/python/lwit, so that
 # PYTHONPATH=${PROJECT_BINARY_DIR}/python imports it (README "Python"). Built for
 # LWIT_PYTHON (Debian's /usr/bin/python3, which has numpy) with Debian's pybind11.
-# The module uses lwit's public API (lwit::lwit, lwit::threads) and lwit_io's file mapping.
+# The module uses lwit's public API only (lwit::lwit, lwit::threads).
 set(Python_EXECUTABLE ${LWIT_PYTHON})
 find_package(Python 3 COMPONENTS Interpreter Development.Module QUIET)
 if(Python_FOUND)
   find_package(pybind11 2.6 CONFIG QUIET)
 endif()
-if(NOT Python_FOUND OR NOT pybind11_FOUND OR NOT TARGET lwit_io)
+if(NOT Python_FOUND OR NOT pybind11_FOUND)
   message(STATUS "lwit: the Python module is not built: it needs pybind11 and the headers of "
-                 "${LWIT_PYTHON} (Debian: pybind11-dev python3-dev, scripts/setup.sh) and lwit_io "
-                 "(LWIT_BUILD_IO)")
+                 "${LWIT_PYTHON} (Debian: pybind11-dev python3-dev, scripts/setup.sh)")
   return()
 endif()
 message(STATUS "lwit: Python module for ${Python_EXECUTABLE} (${Python_VERSION}, pybind11 ${pybind11_VERSION})")
-
-# The module is a shared object: lwit_io (static) must be position independent too (lwit's
-# own libraries always are, runtime/CMakeLists.txt).
-set_target_properties(lwit_io PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 set(LWIT_PYTHON_DIR ${PROJECT_BINARY_DIR}/python CACHE INTERNAL "Where the lwit Python package is built")
 file(GLOB LWIT_PYTHON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
@@ -29,7 +24,7 @@ set_target_properties(lwit_python PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${LWIT_PYTHON_DIR}/lwit
   CXX_VISIBILITY_PRESET hidden
   VISIBILITY_INLINES_HIDDEN ON)
-target_link_libraries(lwit_python PRIVATE lwit::lwit lwit::threads lwit_io lwit_warnings)
+target_link_libraries(lwit_python PRIVATE lwit::lwit lwit::threads lwit_warnings)
 
 # The package's Python files, copied next to the module whenever they change.
 file(GLOB LWIT_PYTHON_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/lwit/*.py)

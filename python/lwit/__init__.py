@@ -98,16 +98,17 @@ class Agent(_lwit.Agent):
 
     def begin_episode(self, goal: str, instructions: Sequence[str]):
         """Starts an episode: the goal and its step-by-step instructions (1..32 strings).
-        Returns how many tokens of them are not in the model's vocabulary (they are read as
-        the unknown word)."""
+        Returns the words of them that are not in the model's vocabulary (read as the unknown
+        word), goal first, as a list of str (at most the first 64)."""
         return super().begin_episode(goal, list(instructions))
 
-    def step(self, frames) -> StepResult:
+    def step(self, frames, format: str = "RGB8") -> StepResult:
         """One robot step from the five camera views, in VIEWS order (center, left, right,
-        up, down): a sequence of five (300, 300, 3) uint8 RGB numpy arrays, or one
-        (5, 300, 300, 3) array. A C-contiguous frame is read in place (no copy); frames of
-        any other strides are packed into the agent's buffer first."""
-        return _result(super().step(frames))
+        up, down): a sequence of five (300, 300, 3) uint8 numpy arrays, or one
+        (5, 300, 300, 3) array; format "RGB8" or "BGR8" (or "RGBA8"/"BGRA8" with 4 channels).
+        A frame whose pixels are packed within its rows (C-contiguous, or a crop of a larger
+        image) is read in place (no copy); other layouts are packed into a buffer first."""
+        return _result(super().step(frames, format))
 
     def step_detections(self, views, center_masks=None) -> StepResult:
         """One robot step from your own detector ("bring your own perception"): views is a

@@ -24,7 +24,7 @@ PYBIND11_MODULE(_lwit, m) {
   py::class_<lwit_py::PyAgent>(m, "Agent")
       .def(py::init<const std::string&, int>(), py::arg("model_path"), py::arg("threads") = 2)
       .def("begin_episode", &lwit_py::PyAgent::begin_episode, py::arg("goal"), py::arg("instructions"))
-      .def("step", &lwit_py::PyAgent::step, py::arg("frames"))
+      .def("step", &lwit_py::PyAgent::step, py::arg("frames"), py::arg("format") = "RGB8")
       .def("step_detections", &lwit_py::PyAgent::step_detections, py::arg("views"),
            py::arg("center_masks") = py::none())
       .def("close", &lwit_py::PyAgent::close)

@@ -18,10 +18,13 @@ std::string view_label(const char* what, int k) {
   return std::string(what) + "[" + std::to_string(k) + "] (" + kViewNames[k] + ")";
 }
 
-std::vector<std::string> names(const lwit::StringList& list) {
-  std::vector<std::string> out;
-  for (uint32_t i = 0; i < list.count; ++i) out.emplace_back(list.str(i), list.len(i));
-  return out;
+// "RGB8", "BGR8", "RGBA8" or "BGRA8" (lwit::pixel_format_name), else ValueError.
+lwit::PixelFormat pixel_format(const std::string& name) {
+  for (lwit::PixelFormat f : {lwit::PixelFormat::kRGB8, lwit::PixelFormat::kBGR8, lwit::PixelFormat::kRGBA8,
+                              lwit::PixelFormat::kBGRA8}) {
+    if (name == lwit::pixel_format_name(f)) return f;
+  }
+  raise_value_error("step: format '" + name + "': RGB8, BGR8, RGBA8 or BGRA8 expected");
 }
 
 void check_view_count(const py::sequence& items, const char* what) {
@@ -41,8 +44,12 @@ PyAgent::PyAgent(const std::string& model_path, int threads) : model_path_(model
     raise_value_error("lwit.Agent: threads must be 0.." + std::to_string(lwit::kMaxPoolThreads) +
                       " (0 = all cores), got " + std::to_string(threads));
   }
-  std::string error;
-  if (!model_.open(model_path, &error)) raise_os_error(error);
+  {
+    const lwit::Status opened = model_.open(model_path.c_str());
+    // A file that cannot be opened or mapped: OSError; an empty one: ValueError (bad model).
+    if (opened.code == lwit::StatusCode::kInvalidArgument) raise_os_error(opened.message);
+    if (!opened.ok()) raise_status(opened);
+  }
   workspace_.reset(std::aligned_alloc(lwit::kAlignment, kWorkspaceBytes));
   if (!workspace_) throw std::bad_alloc();
   agent_.reset(new lwit::Agent());
@@ -57,11 +64,8 @@ PyAgent::PyAgent(const std::string& model_path, int threads) : model_path_(model
     raise_status(named);
   }
   has_detector_ = agent_->has_detector();
-  action_names_ = names(agent_->model().action_names());
-  class_names_ = names(agent_->model().class_names());
-  for (std::size_t i = 0; i < action_names_.size(); ++i) {
-    manipulation_.push_back(agent_->model().action_kinds()[i] == static_cast<uint8_t>(lwit::ActionKind::kManip));
-  }
+  for (int a = 0; a < lwit::kActions; ++a) action_names_.emplace_back(agent_->action_name(a));
+  for (int c = 0; c < lwit::kC; ++c) class_names_.emplace_back(agent_->object_name(c));
   views_.reset(new lwit::ViewDetections[lwit::kK]);
   if (threads != 1) pool_.reset(new lwit::ThreadPool(threads));
 }
@@ -82,11 +86,11 @@ lwit::Executor& PyAgent::executor() { return pool_ ? *pool_ : lwit::serial_execu
 
 int PyAgent::threads() const { return pool_ ? pool_->threads() : 1; }
 
-py::object PyAgent::begin_episode(const std::string& goal, const std::vector<std::string>& instructions) {
+py::list PyAgent::begin_episode(const std::string& goal, const std::vector<std::string>& instructions) {
   auto guard = lock("begin_episode");
   std::vector<const char*> texts;
   for (const std::string& s : instructions) texts.push_back(s.c_str());
-  int unknown = 0;
+  lwit::UnknownWords unknown;
   lwit::Status s;
   {
     py::gil_scoped_release released;
@@ -94,10 +98,16 @@ py::object PyAgent::begin_episode(const std::string& goal, const std::vector<std
                               &unknown);
   }
   if (!s.ok()) raise_status(s);
-  return py::int_(unknown);
+  py::list words;
+  for (int i = 0; i < unknown.listed(); ++i) {
+    const lwit::UnknownWord& w = unknown.words[i];
+    const std::string& text = w.text < 0 ? goal : instructions[static_cast<std::size_t>(w.text)];
+    words.append(py::str(text.substr(w.offset, w.length)));
+  }
+  return words;
 }
 
-const uint8_t* PyAgent::frame_pixels(const py::object& frame, int k) {
+lwit::Frame PyAgent::frame_of(const py::object& frame, int k, lwit::PixelFormat format) {
   const std::string where = "step: " + view_label("frames", k);
   if (!py::isinstance<py::array>(frame)) {
     raise_type_error(where + ": a numpy array expected, got " + type_name(frame));
@@ -106,38 +116,50 @@ const uint8_t* PyAgent::frame_pixels(const py::object& frame, int k) {
   if (a.dtype().kind() != 'u' || a.itemsize() != 1) {
     raise_value_error(where + ": dtype " + dtype_name(a) + ", expected uint8");
   }
-  if (a.ndim() != 3 || a.shape(2) != 3) {
-    raise_value_error(where + ": shape " + shape_text(a) + ", expected (height, width, 3) RGB");
+  const int channels = lwit::bytes_per_pixel(format);
+  if (a.ndim() != 3 || a.shape(2) != channels) {
+    raise_value_error(where + ": shape " + shape_text(a) + ", expected (height, width, " + std::to_string(channels) +
+                      ") for " + lwit::pixel_format_name(format));
   }
   if (a.shape(0) != lwit::kH || a.shape(1) != lwit::kW) {
     raise_value_error(where + ": shape " + shape_text(a) + ", the agent takes " + std::to_string(lwit::kH) +
-                      "x" + std::to_string(lwit::kW) + " frames");
+                      "x" + std::to_string(lwit::kW) + " frames (lwit.convert_frame is not bound yet)");
   }
-  const uint8_t* base = static_cast<const uint8_t*>(a.data());
-  if (a.strides(0) == lwit::kW * 3 && a.strides(1) == 3 && a.strides(2) == 1) return base;
-  // Any other layout (a view of a larger image, a transposed or reversed array): packed
-  // into this view's staging buffer.
+  // Pixels packed within rows, rows at any forward stride (a crop of a larger image
+  // included): read in place.
+  if (a.strides(2) == 1 && a.strides(1) == channels && a.strides(0) >= lwit::kW * channels) {
+    lwit::Frame f;
+    f.data = static_cast<const uint8_t*>(a.data());
+    f.width = lwit::kW;
+    f.height = lwit::kH;
+    f.stride = static_cast<std::size_t>(a.strides(0));
+    f.format = format;
+    return f;
+  }
+  // Any other layout (a transposed or reversed array, a channel subset): packed into this
+  // view's staging buffer.
   std::vector<uint8_t>& packed = staging_[k];
-  packed.resize(static_cast<std::size_t>(lwit::kH) * lwit::kW * 3);
+  packed.resize(static_cast<std::size_t>(lwit::kH) * lwit::kW * static_cast<std::size_t>(channels));
   copy_strided_u8(a, packed.data());
-  return packed.data();
+  return lwit::packed_frame(packed.data(), lwit::kW, lwit::kH, format);
 }
 
-py::dict PyAgent::step(const py::sequence& frames) {
+py::dict PyAgent::step(const py::sequence& frames, const std::string& format) {
   auto guard = lock("step");
   check_view_count(frames, "step: frames");
+  const lwit::PixelFormat pixels = pixel_format(format);
   py::object held[lwit::kK];  // kept alive while the GIL is released, whatever the sequence
-  const uint8_t* pixels[lwit::kK];
+  lwit::Frame views[lwit::kK];
   for (int k = 0; k < lwit::kK; ++k) {
     held[k] = frames[k];
-    pixels[k] = frame_pixels(held[k], k);
+    views[k] = frame_of(held[k], k, pixels);
   }
   const bool active = agent_->policy().state().active != 0;
   lwit::AgentStepResult r;
   lwit::Status s;
   {
     py::gil_scoped_release released;
-    s = agent_->step(pixels, executor(), &r);
+    s = agent_->step(views, executor(), &r);
   }
   if (!s.ok()) raise_status(s, !active);
   return result(r);

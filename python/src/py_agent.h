@@ -20,7 +20,7 @@
 
 #include "lwit/agent.h"
 #include "lwit/thread_pool.h"
-#include "mapped_file.h"
+#include "lwit/mapped_model.h"
 
 namespace lwit_py {
 
@@ -33,11 +33,12 @@ class PyAgent {
   PyAgent(const PyAgent&) = delete;
   PyAgent& operator=(const PyAgent&) = delete;
 
-  // Returns the unknown words of goal and instructions (SPEC section 5 tokens).
-  py::object begin_episode(const std::string& goal, const std::vector<std::string>& instructions);
-  // frames: kK arrays, SPEC view order. Returns the result as a dict (lwit/__init__.py
-  // makes it a StepResult).
-  py::dict step(const py::sequence& frames);
+  // Returns the words of goal and instructions not in the vocabulary (SPEC section 5
+  // tokens; the first lwit::kMaxUnknownWords of them), goal first.
+  py::list begin_episode(const std::string& goal, const std::vector<std::string>& instructions);
+  // frames: kK arrays, SPEC view order, of pixels in `format` ("RGB8", "BGR8", "RGBA8",
+  // "BGRA8"). Returns the result as a dict (lwit/__init__.py makes it a StepResult).
+  py::dict step(const py::sequence& frames, const std::string& format);
   // views: kK mappings with features, boxes, scores, labels; center_masks: None or an
   // (n, kH, kW) array of the center view's mask probabilities.
   py::dict step_detections(const py::sequence& views, const py::object& center_masks);
@@ -54,9 +55,9 @@ class PyAgent {
   // Locks the agent (with the GIL released while waiting) and checks it is open.
   std::unique_lock<std::mutex> lock(const char* what);
   lwit::Executor& executor();
-  // The frame's pixels as the agent reads them: the array's own memory when its layout is
-  // packed RGB rows, else a packed copy in staging_[k].
-  const uint8_t* frame_pixels(const py::object& frame, int k);
+  // The frame as the agent reads it: the array's own memory when its pixels are packed
+  // within rows (any row stride), else a packed copy in staging_[k].
+  lwit::Frame frame_of(const py::object& frame, int k, lwit::PixelFormat format);
   void fill_view(const py::handle& view, int k, lwit::ViewDetections* out);
   py::dict result(const lwit::AgentStepResult& r) const;  // results.cpp
 
@@ -68,12 +69,11 @@ class PyAgent {
 
   std::mutex mutex_;
   std::string model_path_;
-  lwit_io::MappedFile model_;
+  lwit::MappedModel model_;
   std::unique_ptr<void, FreeDeleter> workspace_;
   std::unique_ptr<lwit::Agent> agent_;
   std::unique_ptr<lwit::ThreadPool> pool_;  // null: serial (threads=1)
   std::vector<std::string> action_names_, class_names_;
-  std::vector<bool> manipulation_;  // per action index
   bool has_detector_ = false;
   std::unique_ptr<lwit::ViewDetections[]> views_;  // step_detections' input
   std::vector<uint8_t> staging_[lwit::kK];  // frames that cannot be read in place

@@ -38,8 +38,7 @@ py::dict PyAgent::result(const lwit::AgentStepResult& r) const {
   d["done"] = r.done;
   d["action"] = r.done ? py::object(py::none()) : name_or_none(action_names_, r.action);
   d["action_index"] = r.action;
-  d["manipulation"] = !r.done && r.action >= 0 && static_cast<std::size_t>(r.action) < manipulation_.size() &&
-                      manipulation_[static_cast<std::size_t>(r.action)];
+  d["manipulation"] = !r.done && agent_->action_kind(r.action) == lwit::ActionKind::kManip;
   d["object"] = r.has_object ? name_or_none(class_names_, r.object_label) : py::object(py::none());
   d["label"] = r.has_object ? py::object(py::int_(r.object_label)) : py::object(py::none());
   d["detection"] = r.has_object ? py::object(py::int_(r.object_det)) : py::object(py::none());

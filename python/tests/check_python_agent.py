@@ -7,9 +7,9 @@
 byo: every "bring your own perception" episode of the policy fixtures (their .npy detections,
 through Agent.step_detections), and one of them with seeded center-view mask probabilities.
 frames: the example episodes (examples/episodes) cut to their first N frames (default 2),
-through Agent.step, with the frames handed over in three layouts: a list of C-contiguous
-arrays (read in place), one (5, 300, 300, 3) array, and views into larger, padded images
-(packed by the module first).
+through Agent.step, with the frames handed over in four layouts: a list of C-contiguous
+arrays, one (5, 300, 300, 3) array, crops of larger images (these three read in place), and
+BGR views with negative strides (format "BGR8", packed by the module first).
 
 Both run lwit-run --threads 2 and lwit.Agent(model, threads=2) and require the same results,
 exactly: per policy timestep t, frame, instr, action, mask_det and every probability vector of
@@ -181,22 +181,24 @@ def check_episodes(lwit_run, model, episodes, mode, work):
     with lwit.Agent(model, threads=THREADS) as agent:
         if mode == "frames" and not agent.has_detector:
             raise SystemExit(f"{model}: no detector in this weight file")
-        for episode in episodes:
+        for e, episode in enumerate(episodes):
             c = Checker(f"{mode} {episode.name}")
             spec = json.loads((episode / "episode.json").read_text())
             out = work / f"{episode.name}_out"
             trace, detections = run_lwit_run(lwit_run, model, episode, out)
             unknown = agent.begin_episode(spec["goal"], spec["instructions"])
+            c.expect(all(isinstance(w, str) and w for w in unknown), f"unknown words {unknown!r}")
             summary = episode / "summary.json"
             if summary.exists():
                 want = json.loads(summary.read_text())["unknown_words"]
-                c.expect(unknown == want, f"begin_episode: {unknown!r} unknown words, fixture has {want}")
+                c.expect(len(unknown) == want, f"begin_episode: {unknown!r}, the fixture has {want} unknown")
 
-            def step(i, f, episode=episode):
+            def step(i, f, episode=episode, e=e):
                 if mode == "byo":
                     return agent.step_detections(*byo_views(episode, f))
                 images = [read_png(episode / f[v]) for v in lwit.VIEWS]
-                return agent.step(frames_in_layout(images, i % 3))
+                frames, fmt = frames_in_layout(images, (e + i) % 4)  # every layout is used
+                return agent.step(frames, fmt)
 
             steps, masks = run_episode(c, agent, spec, trace, detections if mode == "frames" else None,
                                        out, step)
@@ -234,14 +236,16 @@ def cut_episode(name, frames, work):
 
 
 def frames_in_layout(images, layout):
-    """The five frames as the caller may hold them (layout = frame index mod 3)."""
+    """The five frames as the caller may hold them, and their format."""
     if layout == 0:
-        return images                      # C-contiguous arrays: read in place
+        return images, "RGB8"                      # C-contiguous arrays: read in place
     if layout == 1:
-        return np.stack(images)            # one (5, H, W, 3) array
-    padded = np.zeros((lwit.K, lwit.H + 7, lwit.W + 13, 3), np.uint8)
-    padded[:, 3:3 + lwit.H, 5:5 + lwit.W] = np.stack(images)
-    return [padded[k, 3:3 + lwit.H, 5:5 + lwit.W] for k in range(lwit.K)]  # row stride != W * 3
+        return np.stack(images), "RGB8"            # one (5, H, W, 3) array
+    if layout == 2:                                # crops of larger images: read in place
+        padded = np.zeros((lwit.K, lwit.H + 7, lwit.W + 13, 3), np.uint8)
+        padded[:, 3:3 + lwit.H, 5:5 + lwit.W] = np.stack(images)
+        return [padded[k, 3:3 + lwit.H, 5:5 + lwit.W] for k in range(lwit.K)], "RGB8"
+    return [im[:, :, ::-1] for im in images], "BGR8"  # BGR views (negative strides): packed
 
 
 def check_frames(lwit_run, model, work, frames):
