@@ -22,16 +22,17 @@ run_consumer() {
     { echo "unexpected output" >&2; exit 1; }
 }
 
-# Every dynamic symbol a shared library defines is lwit's own (namespace lwit).
+# Every dynamic symbol a shared library defines is lwit's own: namespace lwit, or the C API's
+# lwit_* functions (lwit/lwit.h).
 check_exports() {
   local lib=$1 others
-  others=$(nm -D --defined-only "$lib" | awk '{ print $3 }' | c++filt | grep -Ev '^((vtable|typeinfo|typeinfo name|VTT|guard variable) for |(non-)?virtual thunk to )?lwit::' || true)
+  others=$(nm -D --defined-only "$lib" | awk '{ print $3 }' | c++filt | grep -Ev '^(((vtable|typeinfo|typeinfo name|VTT|guard variable) for |(non-)?virtual thunk to )?lwit::|lwit_[A-Za-z0-9_]+$)' || true)
   if [ -n "$others" ]; then
     echo "$lib exports symbols outside namespace lwit:" >&2
     echo "$others" >&2
     exit 1
   fi
-  echo "$lib: $(nm -D --defined-only "$lib" | wc -l) exported symbols, all lwit::"
+  echo "$lib: $(nm -D --defined-only "$lib" | wc -l) exported symbols, all lwit:: or lwit_* (C API)"
 }
 
 case $1 in
