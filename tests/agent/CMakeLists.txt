@@ -50,5 +50,10 @@ lwit_add_doctest(test_agent_faults SOURCES test_agent_faults.cpp
 lwit_add_doctest(test_agent_frames_faults SOURCES test_agent_frames_faults.cpp
   ${PROJECT_SOURCE_DIR}/tests/support/thread_start_faults.cpp
   LIBS lwit_io lwit_threads ${CMAKE_DL_LIBS} LABELS "agent;slow" FIXTURES model_ref)
-set_tests_properties(test_agent_faults PROPERTIES TIMEOUT 900)
-set_tests_properties(test_agent_frames_faults PROPERTIES TIMEOUT 1800)
+# (Left out, like the other lwit_io tests, in a build without lwit_io.)
+if(TEST test_agent_faults)
+  set_tests_properties(test_agent_faults PROPERTIES TIMEOUT 900)
+endif()
+if(TEST test_agent_frames_faults)
+  set_tests_properties(test_agent_frames_faults PROPERTIES TIMEOUT 1800)
+endif()
