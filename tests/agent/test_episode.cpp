@@ -160,10 +160,11 @@ TEST_CASE("images: other formats are refused by signature, the size before decod
   CHECK_FALSE(lwit_io::load_frame_image(dht, &back, &error));
   CHECK(error == dht + ": not a readable image (a JPEG Huffman table has more than 256 codes)");
 
-  // An unknown critical PNG chunk: stb_image's reason quotes the chunk type's bytes.
+  // An unknown critical PNG chunk, whose type bytes stb_image's reason would quote: the
+  // chunk walk (check_png_bounds) refuses the file first, in one printable line.
   const std::string chunk = LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_image/png_chunk_type_in_message.png";
   CHECK_FALSE(lwit_io::load_frame_image(chunk, &back, &error));
-  CHECK(error == chunk + ": cannot decode image (???? PNG chunk not known)");
+  CHECK(error == chunk + ": truncated PNG chunk");
 }
 
 TEST_CASE("mapped file: maps contents read-only, clean errors") {
