@@ -2,6 +2,8 @@
 // LWIT_INT8_ISA, or every one available), and the reference call matching each kernel call.
 #pragma once
 
+#include "lwit/executor.h"
+
 #include <cstdint>
 #include <vector>
 
@@ -10,6 +12,16 @@
 #include "kernels/int8/int8_gemm.h"
 
 namespace int8_test {
+
+// Runs work on each executor so that a pool's worker threads have started (their start-up
+// allocates, under ASan too) before a test counts the kernels' allocations.
+inline void warm_up(lwit::Executor* const* executors, int count) {
+  for (int i = 0; i < count; ++i) {
+    for (int round = 0; round < 4; ++round) {
+      executors[i]->parallel_for(1024, 1, [](void*, int64_t, int64_t) {}, nullptr);
+    }
+  }
+}
 
 struct Rng {
   uint64_t s;

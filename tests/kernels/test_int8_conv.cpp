@@ -54,6 +54,7 @@ void check_conv(const ConvCase& c, int variant) {
   static lwit::ThreadPool one(1), two(2), three(3);
   static lwit_test::ReverseExecutor reverse;
   lwit::Executor* executors[] = {&one, &two, &three, &reverse};
+  int8_test::warm_up(executors, 4);
   for (const int8_test::Body& b : int8_test::bodies_under_test()) {
     lwit::int8_detail::set_active_int8_body(b.body);
     for (lwit::Executor* ex : executors) {

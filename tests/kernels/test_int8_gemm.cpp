@@ -29,6 +29,8 @@ struct Executors {
 
 Executors& executors() {
   static Executors e;
+  static const bool warm = (int8_test::warm_up(e.all, 4), true);
+  (void)warm;
   return e;
 }
 
