@@ -2,7 +2,7 @@
  * handle, for C controllers and foreign-function interfaces (ctypes, cffi).
  *
  *   static unsigned char agent_memory[LWIT_AGENT_MEMORY_BYTES];   (or lwit_agent_size())
- *   void* ws = malloc(lwit_workspace_size(0));                      (any alignment)
+ *   void* ws = my_workspace;  (the application's memory, lwit_workspace_size(0) bytes, any alignment)
  *   lwit_mapped_model model;
  *   lwit_agent* agent;
  *   if (lwit_model_map("model.lwt", &model, message) != LWIT_OK) ...
