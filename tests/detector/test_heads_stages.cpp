@@ -5,7 +5,9 @@
 // postprocessing) must pick the same boxes in the same order.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -111,6 +113,53 @@ void check_same_proposals(const lwit::Proposals& got, const lwit::Proposals& wan
   CHECK(worst_score <= score_tol);
 }
 
+// Same proposals up to near-ties: every row of one list is a row of the other (box within
+// box_tol, score within score_tol) at any index, except at most allowed_unmatched rows, each of
+// which overlaps an unmatched row of the other list by IoU >= nms_iou: the two were NMS
+// alternatives (each would suppress the other) and rounding in the head decided which one
+// survived. On a flat image many anchors tie, and one such decision shifts the rows after it.
+void check_proposals_up_to_ties(const lwit::Proposals& got, const lwit::Proposals& want, double box_tol,
+                                double score_tol, int allowed_unmatched, double nms_iou) {
+  REQUIRE(got.count == want.count);
+  std::vector<int> got_in_want(got.count, -1);
+  std::vector<bool> want_used(want.count, false);
+  int moved = 0, worst_shift = 0;
+  double worst_score = 0.0;
+  for (int i = 0; i < got.count; ++i) {
+    for (int c = 0; c < want.count && got_in_want[i] < 0; ++c) {
+      const int k = c == 0 ? i : (c <= i ? c - 1 : c);  // i first, then the others
+      if (want_used[k] || heads_test::max_abs_diff(got.boxes[i], want.boxes[k], 4) > box_tol) continue;
+      got_in_want[i] = k;
+      want_used[k] = true;
+    }
+    const int k = got_in_want[i];
+    if (k < 0) continue;
+    moved += k != i;
+    worst_shift = std::max(worst_shift, std::abs(k - i));
+    worst_score = std::max(worst_score, std::fabs(double(got.scores[i]) - want.scores[k]));
+  }
+  std::vector<int> unmatched_got, unmatched_want;
+  for (int i = 0; i < got.count; ++i) {
+    if (got_in_want[i] < 0) unmatched_got.push_back(i);
+    if (!want_used[i]) unmatched_want.push_back(i);
+  }
+  // Each unmatched row must have an NMS alternative among the other list's unmatched rows.
+  auto has_alternative = [&](const float* box, const lwit::Proposals& other, const std::vector<int>& rows) {
+    for (int r : rows) {
+      if (heads_test::box_iou(box, other.boxes[r]) >= nms_iou) return true;
+    }
+    return false;
+  };
+  int without_alternative = 0;
+  for (int i : unmatched_got) without_alternative += !has_alternative(got.boxes[i], want, unmatched_want);
+  for (int k : unmatched_want) without_alternative += !has_alternative(want.boxes[k], got, unmatched_got);
+  MESSAGE(got.count << " proposals; " << moved << " at another index (by at most " << worst_shift << "), "
+                    << unmatched_got.size() << " replaced by an NMS alternative; worst score diff " << worst_score);
+  CHECK(int(unmatched_got.size()) <= allowed_unmatched);
+  CHECK(without_alternative == 0);
+  CHECK(worst_score <= score_tol);
+}
+
 }  // namespace
 
 TEST_CASE("RPN head outputs match torchvision's") {
@@ -159,8 +208,9 @@ TEST_CASE("proposals from the pyramid (head + filter) match torchvision's") {
                                           lwit::serial_executor(), &got);
     REQUIRE_MESSAGE(st.ok(), st.message);
     CHECK(arena.high_water() <= lwit::kRpnArenaBytes);
-    // The head's rounding may reorder near-equal objectness: a few rows may differ.
-    check_same_proposals(got, torch_proposals(s), 1e-2, 1e-5, got.count / 100);
+    // The head's rounding may reorder near-equal objectness and flip near-tied NMS decisions.
+    check_proposals_up_to_ties(got, torch_proposals(s), 1e-2, 1e-5, got.count / 100,
+                               heads_test::bound_model().weights.rpn_config.nms_thresh);
   }
 }
 
