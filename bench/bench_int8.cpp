@@ -116,26 +116,25 @@ bool select_body(benchmark::State& state) {
 }
 
 #if defined(__x86_64__)
-void BM_VnniPeak(benchmark::State& state) {
-  if (!cpu_has_vnni512()) {
-    state.SkipWithError("this CPU has no AVX-512 VNNI");
+// The loop's one-core rate (iterations of `instructions` x 64 MACs) where `available`.
+template <typename Loop>
+void run_peak(benchmark::State& state, bool available, const char* missing, Loop loop, int instructions) {
+  if (!available) {
+    state.SkipWithError(missing);
     return;
   }
   int64_t sink = 0;
-  for (auto _ : state) sink += vnni_loop(1000000);
+  for (auto _ : state) sink += loop(1000000);
   benchmark::DoNotOptimize(sink);
-  set_int8_rate(state, 1000000.0 * 24 * 64, 1);
+  set_int8_rate(state, 1000000.0 * instructions * 64, 1);
+}
+
+void BM_VnniPeak(benchmark::State& state) {
+  run_peak(state, cpu_has_vnni512(), "this CPU has no AVX-512 VNNI", &vnni_loop, 24);
 }
 
 void BM_Int8PairsPeak(benchmark::State& state) {
-  if (!lwit::kernels::int8_isa_available(Int8Isa::kAvx512Bw)) {
-    state.SkipWithError("this CPU has no AVX-512BW");
-    return;
-  }
-  int64_t sink = 0;
-  for (auto _ : state) sink += pairs_loop(1000000);
-  benchmark::DoNotOptimize(sink);
-  set_int8_rate(state, 1000000.0 * 12 * 64, 1);
+  run_peak(state, lwit::kernels::int8_isa_available(Int8Isa::kAvx512Bw), "this CPU has no AVX-512BW", &pairs_loop, 12);
 }
 #endif
 
@@ -178,6 +177,17 @@ struct Int8Scratch {
   lwit::Arena arena{storage.data(), lwit::kInt8GemmScratchBytes};
 };
 
+// Times call() (a kernel returning Status, writing y) and sets the rate counters.
+template <typename Call>
+void time_int8(benchmark::State& state, double macs, int threads, const std::vector<uint8_t>& y, Call call) {
+  for (auto _ : state) {
+    const lwit::Status st = call();
+    if (!st.ok()) state.SkipWithError(st.message);
+    benchmark::DoNotOptimize(y.data());
+  }
+  set_int8_rate(state, macs, threads);
+}
+
 // args: out features, batch rows, K, threads. FC as the box head runs it: x [rows x K] u8,
 // out [rows x features] u8 (transposed store), ReLU.
 void BM_Int8Fc(benchmark::State& state) {
@@ -193,13 +203,9 @@ void BM_Int8Fc(benchmark::State& state) {
   out.ld = M;
   out.transposed = true;
   Int8Scratch scratch;
-  for (auto _ : state) {
-    const lwit::Status st = lwit::int8_gemm_xt(M, N, K, op.weights, x.data(), K, op.rq, out,
-                                               scratch.arena, pool);
-    if (!st.ok()) state.SkipWithError(st.message);
-    benchmark::DoNotOptimize(y.data());
-  }
-  set_int8_rate(state, double(M) * N * K, pool.threads());
+  time_int8(state, double(M) * N * K, pool.threads(), y, [&] {
+    return lwit::int8_gemm_xt(M, N, K, op.weights, x.data(), K, op.rq, out, scratch.arena, pool);
+  });
 }
 
 // args: M, N, K, threads: X a plain u8 [K x N] (a conv's GEMM without the im2col).
@@ -214,13 +220,9 @@ void BM_Int8Gemm(benchmark::State& state) {
   out.u8 = y.data();
   out.ld = N;
   Int8Scratch scratch;
-  for (auto _ : state) {
-    const lwit::Status st = lwit::int8_gemm(M, N, K, op.weights, x.data(), N, op.rq, out,
-                                            scratch.arena, pool);
-    if (!st.ok()) state.SkipWithError(st.message);
-    benchmark::DoNotOptimize(y.data());
-  }
-  set_int8_rate(state, double(M) * N * K, pool.threads());
+  time_int8(state, double(M) * N * K, pool.threads(), y, [&] {
+    return lwit::int8_gemm(M, N, K, op.weights, x.data(), N, op.rq, out, scratch.arena, pool);
+  });
 }
 
 // args: in_c, hw, out_c, kernel, stride, threads (conv2d's BM_Conv2d arguments).
@@ -237,13 +239,9 @@ void BM_Int8Conv2d(benchmark::State& state) {
   lwit::Int8Output out;
   out.u8 = y.data();
   Int8Scratch scratch;
-  for (auto _ : state) {
-    const lwit::Status st = lwit::int8_conv2d(shape, in.data(), op.weights, op.rq, out,
-                                              scratch.arena, pool);
-    if (!st.ok()) state.SkipWithError(st.message);
-    benchmark::DoNotOptimize(y.data());
-  }
-  set_int8_rate(state, shape.macs(), pool.threads());
+  time_int8(state, shape.macs(), pool.threads(), y, [&] {
+    return lwit::int8_conv2d(shape, in.data(), op.weights, op.rq, out, scratch.arena, pool);
+  });
 }
 
 }  // namespace

@@ -17,7 +17,9 @@ endforeach()
 # pick for generic code).
 if(LWIT_ISA_OBJECTS AND CMAKE_NM)
   add_test(NAME test_kernels_body_symbols COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
-    "-DOBJECTS=${LWIT_ISA_OBJECTS}" -P ${CMAKE_CURRENT_SOURCE_DIR}/test_body_symbols.cmake)
+    "-DOBJECTS=${LWIT_ISA_OBJECTS}" "-DOBJECT_REGEX=/kernels/simd/[a-z0-9_]+_body\\.cpp\\.o$"
+    "-DBODY_REGEX=_ZN4lwit7kernels[0-9]+(avx2|avx512|neon)[0-9]+k[A-Za-z0-9]+BodyE"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_body_symbols.cmake)
   set_tests_properties(test_kernels_body_symbols PROPERTIES LABELS "kernels;unit")
 endif()
 
@@ -69,6 +71,8 @@ if(TARGET test_int8_kernels)
 endif()
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND CMAKE_NM)
   add_test(NAME test_int8_body_symbols COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
-    "-DOBJECTS=$<TARGET_OBJECTS:lwit_objects>" -P ${CMAKE_CURRENT_SOURCE_DIR}/test_int8_body_symbols.cmake)
+    "-DOBJECTS=$<TARGET_OBJECTS:lwit_objects>" "-DOBJECT_REGEX=int8_body_(avx2|avxvnni|avx512bw|avx512vnni)\\.cpp\\.o$"
+    "-DBODY_REGEX=_ZN4lwit11int8_detail[0-9]+kInt8Body[A-Za-z0-9]+E" -DEXPECT=4
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_body_symbols.cmake)
   set_tests_properties(test_int8_body_symbols PROPERTIES LABELS "kernels;unit")
 endif()
