@@ -10,6 +10,8 @@
 //                                     const uint8_t* panel, int32_t* tile);
 //     tile[r * kNr + j] = sum over the panel's K of w[r * ldw + k] * X'[k, j] (wrapping
 //     int32), for r < MR and all kNr columns of the panel.
+// and, if it names itself (LWIT_INT8_BODY_NAME, LWIT_INT8_BODY_LABEL), gets its Int8GemmBody
+// defined here.
 #pragma once
 
 #include "kernels/int8/int8_body.h"
@@ -73,3 +75,13 @@ void run_panels(const Int8Block& p, int i0, int first_panel, int end_panel) {
 }  // namespace
 }  // namespace int8_detail
 }  // namespace lwit
+
+#if defined(LWIT_INT8_BODY_NAME)
+namespace lwit {
+namespace int8_detail {
+
+const Int8GemmBody LWIT_INT8_BODY_NAME = {LWIT_INT8_BODY_LABEL, kMr, &run_panels};
+
+}  // namespace int8_detail
+}  // namespace lwit
+#endif

@@ -1,4 +1,4 @@
-// The AArch64 int8 micro-tile, written once over a dot-product policy and compiled per
+// The AArch64 dot-product policies of the int8 micro-tile (int8_vector_tile.h), compiled per
 // variant (arm/int8_body_neon*.cpp, each with its own flags). Internal linkage throughout.
 //   dotprod (LWIT_INT8_SDOT): sdot sums four s8 x s8 products per int32 lane; the u8
 //     activations are first shifted to s8 (x ^ 0x80 = x - 128), so the tile holds
@@ -6,39 +6,28 @@
 //   plain NEON: the even and odd bytes widened to int16 lanes (x: zero-extended,
 //     w: sign-extended); u8 x s8 fits in int16 exactly (|x w| <= 32640), and sadalp adds
 //     each pair of products into the int32 lane of its column.
-// A body file defines LWIT_INT8_MR (rows of the micro-tile), LWIT_INT8_NV (vectors per
-// column chunk), LWIT_INT8_BODY_NAME (its Int8GemmBody) and LWIT_INT8_BODY_LABEL (its
-// name), then includes this file, which defines the body.
+// The body files' macros and the policy's members: int8_vector_tile.h.
 #pragma once
 
 #include <arm_neon.h>
 
-#include <cstring>
-
-#include "kernels/int8/int8_body.h"
-
-#if !defined(LWIT_INT8_MR) || !defined(LWIT_INT8_NV) || !defined(LWIT_INT8_BODY_NAME) || \
-    !defined(LWIT_INT8_BODY_LABEL)
-#error "a body defines LWIT_INT8_MR, LWIT_INT8_NV, LWIT_INT8_BODY_NAME and LWIT_INT8_BODY_LABEL first"
-#endif
+#include "kernels/int8/int8_vector_tile.h"
 
 namespace lwit {
 namespace int8_detail {
 namespace {
 
-constexpr int kMr = LWIT_INT8_MR;
-constexpr int kNv = LWIT_INT8_NV;
-constexpr int kLanes = 4;
-
-inline int32_t load_w4(const int8_t* p) {
-  int32_t v;
-  std::memcpy(&v, p, 4);
-  return v;
-}
+// The accumulator: 4 int32 lanes.
+struct NeonAcc {
+  typedef int32x4_t Acc;
+  static constexpr int kLanes = 4;
+  static Acc zero() { return vdupq_n_s32(0); }
+  static void store(int32_t* p, Acc v) { vst1q_s32(p, v); }
+};
 
 #if defined(LWIT_INT8_SDOT)
 constexpr int32_t kFlip = 128;
-struct Dp {
+struct Dp : NeonAcc {
   typedef int8x16_t B;
   typedef int8x16_t A;
   static B load_b(const uint8_t* p) {
@@ -49,7 +38,7 @@ struct Dp {
 };
 #else
 constexpr int32_t kFlip = 0;
-struct Dp {
+struct Dp : NeonAcc {
   struct B { int16x8_t even, odd; };
   struct A { int16x8_t even, odd; };
   static B load_b(const uint8_t* p) {
@@ -68,42 +57,8 @@ struct Dp {
 };
 #endif
 
-// MR rows x kNv vectors (kNv * kLanes columns) of the panel, starting at column chunk c0.
-template <int MR>
-inline void chunk_tile(int kq, const int8_t* w, long ldw, const uint8_t* panel, int c0,
-                       int32_t* tile) {
-  int32x4_t acc[MR][kNv];
-  for (int r = 0; r < MR; ++r)
-    for (int v = 0; v < kNv; ++v) acc[r][v] = vdupq_n_s32(0);
-  const uint8_t* x = panel + c0 * 4;
-  for (int g = 0; g < kq; ++g, x += kNr * 4) {
-    Dp::B b[kNv];
-    for (int v = 0; v < kNv; ++v) b[v] = Dp::load_b(x + v * kLanes * 4);
-    for (int r = 0; r < MR; ++r) {
-      const Dp::A a = Dp::bcast_a(w + r * ldw + g * 4);
-      for (int v = 0; v < kNv; ++v) acc[r][v] = Dp::dp(acc[r][v], a, b[v]);
-    }
-  }
-  for (int r = 0; r < MR; ++r)
-    for (int v = 0; v < kNv; ++v) vst1q_s32(tile + r * kNr + c0 + v * kLanes, acc[r][v]);
-}
-
-template <int MR>
-void micro_tile(int kq, const int8_t* w, long ldw, const uint8_t* panel, int32_t* tile) {
-  static_assert(kNr % (kNv * kLanes) == 0, "a panel is whole chunks");
-  for (int c0 = 0; c0 < kNr; c0 += kNv * kLanes) chunk_tile<MR>(kq, w, ldw, panel, c0, tile);
-}
-
 }  // namespace
 }  // namespace int8_detail
 }  // namespace lwit
 
 #include "kernels/int8/int8_microkernel.h"
-
-namespace lwit {
-namespace int8_detail {
-
-const Int8GemmBody LWIT_INT8_BODY_NAME = {LWIT_INT8_BODY_LABEL, kMr, &run_panels};
-
-}  // namespace int8_detail
-}  // namespace lwit
