@@ -32,6 +32,14 @@ class Arena {
     return base_ + used_ - bytes;
   }
 
+  // The next `bytes` of this arena, allocated, as an arena of their own: a nested call's
+  // planned bytes, which it cannot exceed. An arena that refuses every allocation if they
+  // are not free (this arena then failed()).
+  Arena carve(std::size_t bytes) {
+    void* base = alloc_bytes(bytes);
+    return base != nullptr ? Arena(base, bytes) : Arena();
+  }
+
   // Scoped reuse: everything allocated after mark() is released by release(mark).
   std::size_t mark() const { return used_; }
   void release(std::size_t mark) { used_ = mark < used_ ? mark : used_; }

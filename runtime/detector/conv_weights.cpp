@@ -53,9 +53,14 @@ Status bind_conv_winograd_f4(const ModelFile& model, const char* prefix, ConvWei
 
 Status conv3x3_winograd_f4(const ConvWeights& w, const Conv2dShape& shape, const float* input,
                            const Conv2dEpilogue& epilogue, float* output, Arena& scratch, Executor& executor) {
+  // The planned scratch (the per-call transform's, for kWinogradLanes) is carved whichever
+  // weights and thread count run, so the trunk's use is its plan's.
+  const ArenaScope scope(scratch);
+  Arena planned = scratch.carve(winograd_conv3x3_scratch_bytes(kWinogradTileF4, shape.in_c, shape.out_c, shape.in_h,
+                                                               shape.in_w));
   return w.winograd_f4 ? winograd_conv3x3_transformed(kWinogradTileF4, shape, 1, input, w.winograd_f4, epilogue,
-                                                      output, scratch, executor)
-                       : winograd_conv3x3(kWinogradTileF4, shape, input, w.weight, epilogue, output, scratch, executor);
+                                                      output, planned, executor)
+                       : winograd_conv3x3(kWinogradTileF4, shape, input, w.weight, epilogue, output, planned, executor);
 }
 
 }  // namespace lwit

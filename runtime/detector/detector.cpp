@@ -152,7 +152,8 @@ Status mask_for(const DetectorWeights& weights, const DetectorContext& context, 
   }
   const std::size_t mark = arena.mark();
   float* small = arena.alloc<float>(kMaskSide * kMaskSide);
-  float* full = probabilities != nullptr ? probabilities : arena.alloc<float>(std::size_t(kH) * kW);
+  float* image = arena.alloc<float>(std::size_t(kH) * kW);  // taken either way: the plan's use
+  float* full = probabilities != nullptr ? probabilities : image;
   if (arena.failed()) {
     arena.release(mark);
     return Status::Error(StatusCode::kWorkspaceTooSmall, "mask: workspace too small");
@@ -173,7 +174,7 @@ Status all_masks(const DetectorWeights& weights, const DetectorContext& context,
                  Executor& executor, float* probabilities, uint8_t* binary) {
   const ArenaScope scope(arena);
   const std::size_t pixels = std::size_t(kH) * kW;
-  float* small = arena.alloc<float>(std::size_t(context.count > 0 ? context.count : 1) * kMaskSide * kMaskSide);
+  float* small = arena.alloc<float>(std::size_t(kN) * kMaskSide * kMaskSide);
   if (small == nullptr) {
     return Status::Error(StatusCode::kWorkspaceTooSmall, "masks: workspace too small (needs %zu bytes)",
                          kAllMasksArenaBytes);

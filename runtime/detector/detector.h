@@ -9,7 +9,9 @@
 //               only the selected centre-view detection's mask; SPEC section 2);
 //   all_masks(): every detection's mask, the mask head batched (mask_batch.h).
 //
-// Memory: everything comes from the caller's arena; nothing touches the heap. detect()
+// Memory: everything comes from the caller's arena; nothing touches the heap. The byte
+// counts below are exact (detector_plan, test_detector_plan) from a kAlignment-aligned
+// arena position (add kAlignment for any other). detect()
 // needs kDetectorArenaBytes free and leaves kDetectorContextBytes of them allocated (the
 // preprocessed image and the pyramid, in that order, from the arena's position at the
 // call); release them with arena.release(context.arena_mark) when the context is done.
@@ -32,6 +34,7 @@
 #include <cstdint>
 
 #include "core/arena.h"
+#include "core/stage_plan.h"
 #include "detector/fpn.h"
 #include "detector/mask_batch.h"
 #include "detector/masks.h"
@@ -128,47 +131,65 @@ Status mask_for(const DetectorWeights& weights, const DetectorContext& context, 
 Status all_masks(const DetectorWeights& weights, const DetectorContext& context, Arena& arena,
                  Executor& executor, float* probabilities, uint8_t* binary);
 
+// The memory of the detector's calls (core/stage_plan.h), each a table over its nested
+// stages' constants, in the order the calls take them.
 namespace detector_plan {
-using trunk_plan::buffer;
-using trunk_plan::max2;
-constexpr std::size_t kImage = buffer(kPreprocessedFloats);
-constexpr std::size_t kProposals = buffer(sizeof(Proposals) / sizeof(float) + 1);
-// Heads over a kept pyramid: proposals, then RPN; then the box head's outputs and temporaries,
-// then postprocessing over the box head's outputs.
-constexpr std::size_t kHeads =
-    kProposals + max2(kRpnArenaBytes, kBoxHeadOutputBytes + max2(kBoxHeadArenaBytes - kBoxHeadOutputBytes,
-                                                                 kPostprocessArenaBytes)) +
-    kAlignment;
+using stage_plan::kKept;
+using stage_plan::Row;
+using stage_plan::round_up;
+constexpr std::size_t kImage = sizeof(float) * kPreprocessedFloats;
+// The trunk's temporaries, above the pyramid it leaves; the box head's, above its outputs.
+constexpr std::size_t kTrunkTemps = kTrunkArenaBytes - round_up(kFpnOutputBytes);
+constexpr std::size_t kBoxHeadTemps = kBoxHeadArenaBytes - round_up(kBoxHeadOutputBytes);
+
+// detect_proposals(): the image and the pyramid (kept), the trunk (step 0); the proposals
+// (kept) and the RPN (step 1).
+enum : int { kPImage, kPPyramid, kPTrunk, kPProposals, kPRpn, kProposalsRows };
+constexpr Row kProposalsRow[kProposalsRows] = {
+    {kImage, 0, kKept}, {kFpnOutputBytes, 0, kKept}, {kTrunkTemps, 0, 0},
+    {sizeof(Proposals), 1, kKept}, {kRpnArenaBytes, 1, 1},
+};
+// detect_boxes(): the box head's outputs and temporaries (step 0), postprocessing (step 1).
+enum : int { kBOutputs, kBBoxHead, kBPostprocess, kBoxesRows };
+constexpr Row kBoxesRow[kBoxesRows] = {
+    {kBoxHeadOutputBytes, 0, 1}, {kBoxHeadTemps, 0, 0}, {kPostprocessArenaBytes, 1, 1},
+};
+// detect(): the two in a row, the proposals released after the box branch.
+constexpr Row kDetectRow[] = {
+    {kImage, 0, kKept}, {kFpnOutputBytes, 0, kKept}, {kTrunkTemps, 0, 0},
+    {sizeof(Proposals), 1, 3}, {kRpnArenaBytes, 1, 1},
+    {kBoxHeadOutputBytes, 2, 3}, {kBoxHeadTemps, 2, 2}, {kPostprocessArenaBytes, 3, 3},
+};
+// mask_for(): the 28x28 probabilities, the pasted image (taken even when the caller gives
+// one), the mask head.
+enum : int { kMSmall, kMFull, kMHead, kMaskForRows };
+constexpr Row kMaskForRow[kMaskForRows] = {
+    {sizeof(float) * kMaskSide * kMaskSide, 0, 0}, {sizeof(float) * kH * kW, 0, 0}, {kMaskArenaBytes, 0, 0},
+};
+// all_masks(): kN 28x28 maps, the batched head (step 0), then one pasted image (step 1).
+constexpr Row kAllMasksRow[] = {
+    {sizeof(float) * kN * kMaskSide * kMaskSide, 0, 1}, {kMaskBatchArenaBytes, 0, 0},
+    {sizeof(float) * kH * kW, 1, 1},
+};
+static_assert(stage_plan::stacked(kProposalsRow) && stage_plan::stacked(kBoxesRow) &&
+                  stage_plan::stacked(kDetectRow) && stage_plan::stacked(kMaskForRow) &&
+                  stage_plan::stacked(kAllMasksRow),
+              "detector_plan: rows not a stack");
 }  // namespace detector_plan
 
-constexpr std::size_t kHeadsArenaBytes = detector_plan::kHeads;
 // Left allocated by detect_proposals(): the image, the pyramid and the proposals.
-constexpr std::size_t kViewProposalsBytes =
-    detector_plan::kImage + kFpnOutputBytes + detector_plan::kProposals + 2 * kAlignment;
-// Free arena bytes detect_proposals() needs: the above, then the trunk's or the RPN's
-// temporaries.
-constexpr std::size_t kDetectorProposalsArenaBytes =
-    detector_plan::kImage +
-    detector_plan::max2(kTrunkArenaBytes, kFpnOutputBytes + detector_plan::kProposals + kRpnArenaBytes) +
-    2 * kAlignment;
-// Free arena bytes detect_boxes() needs: the box head's outputs and temporaries, then
-// postprocessing's.
-constexpr std::size_t kDetectorBoxesArenaBytes =
-    kBoxHeadOutputBytes + detector_plan::max2(kBoxHeadArenaBytes - kBoxHeadOutputBytes, kPostprocessArenaBytes) +
-    kAlignment;
+constexpr std::size_t kViewProposalsBytes = stage_plan::kept(detector_plan::kProposalsRow);
+// Free arena bytes detect_proposals() needs.
+constexpr std::size_t kDetectorProposalsArenaBytes = stage_plan::peak(detector_plan::kProposalsRow);
+// Free arena bytes detect_boxes() needs (all released).
+constexpr std::size_t kDetectorBoxesArenaBytes = stage_plan::peak(detector_plan::kBoxesRow);
 // Left allocated by detect() while its context lives: the preprocessed image and the pyramid.
-constexpr std::size_t kDetectorContextBytes = detector_plan::kImage + kFpnOutputBytes + kAlignment;
+constexpr std::size_t kDetectorContextBytes = stage_plan::kept(detector_plan::kDetectRow);
 // Free arena bytes detect() needs.
-constexpr std::size_t kDetectorArenaBytes =
-    detector_plan::kImage + detector_plan::max2(kTrunkArenaBytes, kFpnOutputBytes + kHeadsArenaBytes) +
-    kAlignment;
+constexpr std::size_t kDetectorArenaBytes = stage_plan::peak(detector_plan::kDetectRow);
 // Free arena bytes mask_for() needs.
-constexpr std::size_t kMaskForArenaBytes = kMaskArenaBytes + detector_plan::buffer(kMaskSide * kMaskSide) +
-                                           detector_plan::buffer(std::size_t(kH) * kW) + kAlignment;
-// Free arena bytes all_masks() needs: every detection's 28x28 map, then the batched head's
-// temporaries or (no probabilities output) one pasted mask.
-constexpr std::size_t kAllMasksArenaBytes =
-    detector_plan::buffer(std::size_t(kN) * kMaskSide * kMaskSide) +
-    detector_plan::max2(kMaskBatchArenaBytes, detector_plan::buffer(std::size_t(kH) * kW)) + kAlignment;
+constexpr std::size_t kMaskForArenaBytes = stage_plan::peak(detector_plan::kMaskForRow);
+// Free arena bytes all_masks() needs.
+constexpr std::size_t kAllMasksArenaBytes = stage_plan::peak(detector_plan::kAllMasksRow);
 
 }  // namespace lwit

@@ -142,7 +142,7 @@ Status mask_probabilities_batch(const MaskHeadWeights& w, const FpnFeatures& fea
   int workers = executor.threads();
   workers = workers < 1 ? 1 : (workers > kMaskWorkers ? kMaskWorkers : workers);
   Slice slices[kMaskWorkers];
-  for (int k = 0; k < workers; ++k) {
+  for (int k = 0; k < kMaskWorkers; ++k) {  // every worker's scratch, as the plan has it
     void* base = arena.alloc_bytes(mask_batch_plan::kSliceScratch);
     slices[k].scratch = Arena(base, base != nullptr ? mask_batch_plan::kSliceScratch : 0);
     slices[k].tap_logits = slices[k].scratch.alloc<float>(kHw);

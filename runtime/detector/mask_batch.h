@@ -23,10 +23,10 @@
 #include <cstdint>
 
 #include "core/arena.h"
+#include "core/stage_plan.h"
 #include "detector/fpn.h"
 #include "detector/masks.h"
 #include "detector/roi_heads.h"
-#include "detector/trunk_plan.h"
 #include "kernels/conv_batched.h"
 #include "kernels/winograd_conv3x3.h"
 #include "lwit/executor.h"
@@ -59,25 +59,36 @@ Status mask_probabilities_batch(const MaskHeadWeights& weights, const FpnFeature
                                 Executor& executor, float* probabilities);
 
 namespace mask_batch_plan {
-using trunk_plan::buffer;
-using trunk_plan::max2;
+using stage_plan::Row;
+using stage_plan::max2;
+using stage_plan::round_up;
 constexpr std::size_t kHw = std::size_t(kMaskPool) * kMaskPool;
 constexpr std::size_t kFpnGroupFloats = std::size_t(kFpnChannels) * kMaskBatch * kHw;  // one activation buffer
 constexpr std::size_t kWinogradWeightFloats = winograd_weight_floats(kMaskWinogradTile, kFpnChannels, kFpnChannels);
 // A worker's scratch: its Winograd blocks, or a GEMM's packed block and one RoI-tap's logits.
-constexpr std::size_t kSliceScratch =
-    (buffer(kHw) + max2(winograd_conv3x3_any_transformed_scratch_bytes(kMaskWinogradTile, kFpnChannels, kFpnChannels, 1),
-                        conv2d_batched_scratch_bytes()) +
-     kAlignment - 1) / kAlignment * kAlignment;
-// The transposed deconvolution weights [4 taps][256 out][256 in], one conv's Winograd
-// weights, two activation buffers of a group (the second one then holds the deconvolution
-// taps' outputs), the workers' scratch; then RoIAlign's sample tables.
-constexpr std::size_t kTemps = buffer(4 * std::size_t(kFpnChannels) * kFpnChannels) + buffer(kWinogradWeightFloats) +
-                               2 * buffer(kFpnGroupFloats) + kMaskWorkers * kSliceScratch +
-                               roi_heads_plan::roi_align_tables(kMaskPool);
+constexpr std::size_t kSliceScratch = round_up(
+    round_up(sizeof(float) * kHw) +
+    max2(winograd_conv3x3_any_transformed_scratch_bytes(kMaskWinogradTile, kFpnChannels, kFpnChannels, 1),
+         conv2d_batched_scratch_bytes()));
+// The memory (core/stage_plan.h): the transposed deconvolution weights [4 taps][256 out]
+// [256 in], one conv's Winograd weights, two activation buffers of a group (the second one
+// then holds the deconvolution taps' outputs), the kMaskWorkers workers' scratch (all of
+// them, whatever the thread count); then RoIAlign's sample tables.
+enum : int { kTaps, kWinogradWeights, kA, kB, kSlice0, kSlice1, kRoiAlign, kRows };
+static_assert(kMaskWorkers == 2, "mask_batch_plan: one row per worker's scratch");
+constexpr Row kRow[kRows] = {
+    {sizeof(float) * 4 * kFpnChannels * kFpnChannels, 0, 0},
+    {sizeof(float) * kWinogradWeightFloats, 0, 0},
+    {sizeof(float) * kFpnGroupFloats, 0, 0},
+    {sizeof(float) * kFpnGroupFloats, 0, 0},
+    {kSliceScratch, 0, 0},
+    {kSliceScratch, 0, 0},
+    {roi_heads_plan::roi_align_tables(kMaskPool), 0, 0},
+};
+static_assert(stage_plan::stacked(kRow), "mask_batch_plan: rows not a stack");
 }  // namespace mask_batch_plan
 
 // Arena bytes mask_probabilities_batch() needs free, for any n.
-constexpr std::size_t kMaskBatchArenaBytes = mask_batch_plan::kTemps + kAlignment;
+constexpr std::size_t kMaskBatchArenaBytes = stage_plan::peak(mask_batch_plan::kRow);
 
 }  // namespace lwit

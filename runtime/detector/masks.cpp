@@ -38,24 +38,25 @@ Status mask_probabilities(const MaskHeadWeights& w, const FpnFeatures& features,
   float* b = arena.alloc<float>(mask_plan::kPooled);
   float* up = arena.alloc<float>(4 * mask_plan::kPooled);
   float* logits = arena.alloc<float>(kMaskSide * kMaskSide);
+  Arena scratch = arena.carve(mask_plan::kRow[mask_plan::kScratch].bytes);
   if (arena.failed()) {
     return Status::Error(StatusCode::kWorkspaceTooSmall, "mask: workspace too small");
   }
   const float(*one_box)[4] = reinterpret_cast<const float(*)[4]>(box);
-  Status status = multiscale_roi_align(features, one_box, 1, kMaskPool, a, arena, executor);
+  Status status = multiscale_roi_align(features, one_box, 1, kMaskPool, a, scratch, executor);
   for (int i = 0; i < 4 && status.ok(); ++i) {
     Conv2dEpilogue epilogue;
     epilogue.bias = w.fcn[i].bias;
     epilogue.relu = true;
     status = conv2d(conv_shape(kFpnChannels, kMaskPool, kMaskPool, kFpnChannels, 3, 1, 1), a,
-                    w.fcn[i].weight, epilogue, b, arena, executor);
+                    w.fcn[i].weight, epilogue, b, scratch, executor);
     float* t = a;
     a = b;
     b = t;
   }
   if (status.ok()) {
     status = conv_transpose2d_k2s2(kFpnChannels, kMaskPool, kMaskPool, kFpnChannels, a,
-                                   w.deconv_weight, w.deconv_bias, true, up, arena, executor);
+                                   w.deconv_weight, w.deconv_bias, true, up, scratch, executor);
   }
   if (status.ok()) {
     // The label's 1x1 conv row: logits[784] = W[label] . up[256 x 784] + b[label].
@@ -64,7 +65,7 @@ Status mask_probabilities(const MaskHeadWeights& w, const FpnFeatures& features,
     epilogue.bias_axis = BiasAxis::kPerRow;
     status = gemm(1, kMaskSide * kMaskSide, kFpnChannels, w.logits.weight + std::size_t(label) * kFpnChannels,
                   kFpnChannels, up, kMaskSide * kMaskSide, false, logits, kMaskSide * kMaskSide,
-                  epilogue, arena, executor);
+                  epilogue, scratch, executor);
   }
   if (status.ok()) {
     for (int i = 0; i < kMaskSide * kMaskSide; ++i) {

@@ -12,10 +12,10 @@
 #include <cstddef>
 
 #include "core/arena.h"
+#include "core/stage_plan.h"
 #include "detector/conv_weights.h"
 #include "detector/fpn.h"
 #include "detector/roi_heads.h"
-#include "detector/trunk_plan.h"
 #include "kernels/conv2d.h"
 #include "kernels/conv_transpose2d.h"
 #include "lwit/executor.h"
@@ -44,19 +44,27 @@ Status mask_probabilities(const MaskHeadWeights& weights, const FpnFeatures& fea
 // paste_masks_in_image of one 28x28 map into out [image_h][image_w].
 void paste_mask(const float* probabilities, const float box[4], int image_h, int image_w, float* out);
 
+// The memory of mask_probabilities (core/stage_plan.h): two activation buffers, the
+// deconvolution's output and the logits, then one arena carved for the nested calls'
+// scratch (RoIAlign's tables, conv2d's, the deconvolution's, the logits' GEMM).
 namespace mask_plan {
-using trunk_plan::buffer;
+using stage_plan::Row;
+using stage_plan::max2;
 constexpr std::size_t kPooled = std::size_t(kFpnChannels) * kMaskPool * kMaskPool;
-constexpr std::size_t max3(std::size_t a, std::size_t b, std::size_t c) {
-  return trunk_plan::max2(a, trunk_plan::max2(b, c));
-}
-constexpr std::size_t kTemps =
-    2 * buffer(kPooled) + buffer(4 * kPooled) + buffer(kMaskSide * kMaskSide) +
-    max3(roi_heads_plan::roi_align_tables(kMaskPool), conv2d_scratch_bytes(),
-         conv_transpose2d_k2s2_scratch_bytes(kFpnChannels, kMaskPool, kMaskPool, kFpnChannels));
+enum : int { kA, kB, kUp, kLogits, kScratch, kRows };
+constexpr Row kRow[kRows] = {
+    {sizeof(float) * kPooled, 0, 0},
+    {sizeof(float) * kPooled, 0, 0},
+    {sizeof(float) * 4 * kPooled, 0, 0},
+    {sizeof(float) * kMaskSide * kMaskSide, 0, 0},
+    {max2(roi_heads_plan::roi_align_tables(kMaskPool),
+          max2(conv2d_scratch_bytes(),
+               conv_transpose2d_k2s2_scratch_bytes(kFpnChannels, kMaskPool, kMaskPool, kFpnChannels))),
+     0, 0},
+};
+static_assert(stage_plan::stacked(kRow), "mask_plan: rows not a stack");
 }  // namespace mask_plan
 
-// Arena bytes mask_probabilities() needs free (all released before it returns).
-constexpr std::size_t kMaskArenaBytes = mask_plan::kTemps + kAlignment;
+constexpr std::size_t kMaskArenaBytes = stage_plan::peak(mask_plan::kRow);
 
 }  // namespace lwit

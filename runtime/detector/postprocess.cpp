@@ -18,6 +18,7 @@ Status postprocess_detections(const BoxHeadOutputs& head, const Proposals& propo
   int32_t* labels = arena.alloc<int32_t>(most);
   int32_t* source = arena.alloc<int32_t>(most);
   int64_t* keep = arena.alloc<int64_t>(most);
+  Arena nms_scratch = arena.carve(postprocess_plan::kRow[postprocess_plan::kNms].bytes);
   if (arena.failed()) {
     return Status::Error(StatusCode::kWorkspaceTooSmall, "postprocess: workspace too small");
   }
@@ -46,7 +47,7 @@ Status postprocess_detections(const BoxHeadOutputs& head, const Proposals& propo
       ++count;
     }
   }
-  const int64_t kept = batched_nms(boxes, scores, labels, count, config.nms_thresh, arena, keep);
+  const int64_t kept = batched_nms(boxes, scores, labels, count, config.nms_thresh, nms_scratch, keep);
   if (kept < 0) {
     return Status::Error(StatusCode::kWorkspaceTooSmall, "postprocess: workspace too small for NMS");
   }

@@ -8,8 +8,8 @@
 #include <cstddef>
 
 #include "core/arena.h"
+#include "core/stage_plan.h"
 #include "detector/roi_heads.h"
-#include "detector/trunk_plan.h"
 #include "kernels/nms.h"
 #include "lwit/detections.h"
 #include "lwit/status.h"
@@ -30,14 +30,24 @@ constexpr int kMaxCandidatesPerProposal = 20;
 Status postprocess_detections(const BoxHeadOutputs& head, const Proposals& proposals,
                               const BoxConfig& config, Arena& arena, ViewDetections* out);
 
+// Its memory (core/stage_plan.h): the candidates (step 0), then NMS over them (step 1)
+// in an arena carved for its worst case, so the use does not depend on the view.
 namespace postprocess_plan {
-using trunk_plan::buffer;
+using stage_plan::Row;
 constexpr std::size_t kCandidates = std::size_t(kMaxProposals) * kMaxCandidatesPerProposal;
-constexpr std::size_t kTemps = buffer(kC) + buffer(4 * kCandidates) + buffer(kCandidates) +
-                               buffer(kCandidates) + buffer(kCandidates) + buffer(2 * kCandidates) +
-                               batched_nms_scratch_bytes(kCandidates, kC);
+enum : int { kProbabilities, kBoxes, kScores, kLabels, kSource, kKeep, kNms, kRows };
+constexpr Row kRow[kRows] = {
+    {sizeof(float) * kC, 0, 1},
+    {sizeof(float) * 4 * kCandidates, 0, 1},
+    {sizeof(float) * kCandidates, 0, 1},
+    {sizeof(int32_t) * kCandidates, 0, 1},
+    {sizeof(int32_t) * kCandidates, 0, 1},
+    {sizeof(int64_t) * kCandidates, 0, 1},
+    {batched_nms_scratch_bytes(kCandidates, kC), 1, 1},
+};
+static_assert(stage_plan::stacked(kRow), "postprocess_plan: rows not a stack");
 }  // namespace postprocess_plan
 
-constexpr std::size_t kPostprocessArenaBytes = postprocess_plan::kTemps + kAlignment;
+constexpr std::size_t kPostprocessArenaBytes = stage_plan::peak(postprocess_plan::kRow);
 
 }  // namespace lwit

@@ -101,8 +101,9 @@ Status roi_align_boxes(const FpnFeatures& features, const ChannelsLastPyramid* h
   if (tables < 1) tables = 1;
   const ArenaScope scope(arena);
   const int samples = pooled * pooled * kRoiSamplingRatio * kRoiSamplingRatio;
+  // All kSampleTables are taken whatever the thread count, so that the use is the plan's.
   RoiAlignSample* table[roi_heads_plan::kSampleTables];
-  for (int t = 0; t < tables; ++t) table[t] = arena.alloc<RoiAlignSample>(samples);
+  for (std::size_t t = 0; t < roi_heads_plan::kSampleTables; ++t) table[t] = arena.alloc<RoiAlignSample>(samples);
   if (arena.failed()) {
     return Status::Error(StatusCode::kWorkspaceTooSmall, "roi_align: workspace too small");
   }

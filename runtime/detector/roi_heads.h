@@ -13,6 +13,7 @@
 #include <cstddef>
 
 #include "core/arena.h"
+#include "core/stage_plan.h"
 #include "detector/fpn.h"
 #include "detector/rpn.h"
 #include "detector/trunk_plan.h"
@@ -98,23 +99,32 @@ Status run_box_head(const BoxHeadWeights& weights, const FpnFeatures& features,
                     const Proposals& proposals, Arena& arena, Executor& executor,
                     BoxHeadOutputs* out);
 
+// The memory (core/stage_plan.h) of the RoIAlign of many boxes: kSampleTables sample
+// tables (taken whatever the thread count); of run_box_head: its outputs (kept), then the
+// channels-last pyramid, one chunk's pooled features and fc6 output, and the RoIAlign.
 namespace roi_heads_plan {
-using trunk_plan::buffer;
+using stage_plan::Row;
 constexpr std::size_t kSampleTables = 16;  // most concurrent RoIAlign sample tables
-constexpr std::size_t kOutputs = buffer(std::size_t(kMaxProposals) * kF) +
-                                 buffer(std::size_t(kMaxProposals) * kC) +
-                                 buffer(std::size_t(kMaxProposals) * kC * 4);
 constexpr std::size_t roi_align_tables(int pooled) {
-  return kSampleTables * (sizeof(RoiAlignSample) * pooled * pooled * kRoiSamplingRatio *
-                              kRoiSamplingRatio + kAlignment) + kAlignment;
+  return (kSampleTables - 1) * stage_plan::round_up(sizeof(RoiAlignSample) * pooled * pooled * kRoiSamplingRatio *
+                                                    kRoiSamplingRatio) +
+         sizeof(RoiAlignSample) * pooled * pooled * kRoiSamplingRatio * kRoiSamplingRatio;
 }
-constexpr std::size_t kTemps = buffer(channels_last_pyramid_floats()) +
-                               buffer(std::size_t(kRoiChunk) * kBoxHeadInputs) +
-                               buffer(std::size_t(kRoiChunk) * kF) + roi_align_tables(kBoxPool);
+enum : int { kFeatures, kClassLogits, kBoxRegression, kChannelsLast, kPooled, kHidden, kRoiAlign, kRows };
+constexpr Row kRow[kRows] = {
+    {sizeof(float) * kMaxProposals * kF, 0, stage_plan::kKept},
+    {sizeof(float) * kMaxProposals * kC, 0, stage_plan::kKept},
+    {sizeof(float) * kMaxProposals * kC * 4, 0, stage_plan::kKept},
+    {sizeof(float) * channels_last_pyramid_floats(), 0, 0},
+    {sizeof(float) * kRoiChunk * kBoxHeadInputs, 0, 0},
+    {sizeof(float) * kRoiChunk * kF, 0, 0},
+    {roi_align_tables(kBoxPool), 0, 0},
+};
+static_assert(stage_plan::stacked(kRow), "roi_heads_plan: rows not a stack");
 }  // namespace roi_heads_plan
 
 // Arena bytes run_box_head() needs: kBoxHeadOutputBytes stay allocated, the rest is released.
-constexpr std::size_t kBoxHeadOutputBytes = roi_heads_plan::kOutputs;
-constexpr std::size_t kBoxHeadArenaBytes = roi_heads_plan::kOutputs + roi_heads_plan::kTemps + kAlignment;
+constexpr std::size_t kBoxHeadOutputBytes = stage_plan::kept(roi_heads_plan::kRow);
+constexpr std::size_t kBoxHeadArenaBytes = stage_plan::peak(roi_heads_plan::kRow);
 
 }  // namespace lwit

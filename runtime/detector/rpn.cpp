@@ -44,6 +44,7 @@ Status rpn_head_level(const RpnWeights& w, const FpnFeatures& features, int leve
   float* t = arena.alloc<float>(std::size_t(kFpnChannels) * cells);
   float* cls = arena.alloc<float>(std::size_t(kAnchorsPerLocation) * cells);
   float* box = arena.alloc<float>(std::size_t(4 * kAnchorsPerLocation) * cells);
+  Arena scratch = arena.carve(rpn_plan::kHeadRow[rpn_plan::kLevelScratch].bytes);
   if (arena.failed()) {
     arena.release(mark);
     return Status::Error(StatusCode::kWorkspaceTooSmall, "rpn: workspace too small for level %d", level);
@@ -55,17 +56,17 @@ Status rpn_head_level(const RpnWeights& w, const FpnFeatures& features, int leve
   LWIT_RETURN_IF_ERROR(level < rpn_plan::kWinogradLevels
                            ? winograd_conv3x3_transformed(rpn_plan::kWinogradTile, conv, 1,
                                                           features.level[level], transformed,
-                                                          conv_epilogue, t, arena, executor)
+                                                          conv_epilogue, t, scratch, executor)
                            : conv2d(conv, features.level[level], w.conv.weight, conv_epilogue, t,
-                                    arena, executor));
+                                    scratch, executor));
   Conv2dEpilogue cls_epilogue;
   cls_epilogue.bias = w.cls_logits.bias;
   LWIT_RETURN_IF_ERROR(conv2d(conv_shape(kFpnChannels, h, wd, kAnchorsPerLocation, 1, 1, 0), t,
-                              w.cls_logits.weight, cls_epilogue, cls, arena, executor));
+                              w.cls_logits.weight, cls_epilogue, cls, scratch, executor));
   Conv2dEpilogue box_epilogue;
   box_epilogue.bias = w.bbox_pred.bias;
   LWIT_RETURN_IF_ERROR(conv2d(conv_shape(kFpnChannels, h, wd, 4 * kAnchorsPerLocation, 1, 1, 0), t,
-                              w.bbox_pred.weight, box_epilogue, box, arena, executor));
+                              w.bbox_pred.weight, box_epilogue, box, scratch, executor));
   // permute_and_flatten: [A, H, W] -> (y, x, a); [A * 4, H, W] -> (y, x, a) x 4.
   const int offset = level_offset(level);
   for (int cell = 0; cell < cells; ++cell) {
@@ -114,6 +115,7 @@ Status rpn_filter_proposals(const float* objectness, const float (*deltas)[4],
   float* scores = arena.alloc<float>(most);
   int32_t* levels = arena.alloc<int32_t>(most);
   int64_t* keep = arena.alloc<int64_t>(most);
+  Arena nms_scratch = arena.carve(rpn_plan::kFilterRow[rpn_plan::kNms].bytes);
   if (arena.failed()) {
     return Status::Error(StatusCode::kWorkspaceTooSmall, "rpn: workspace too small for proposals");
   }
@@ -143,7 +145,7 @@ Status rpn_filter_proposals(const float* objectness, const float (*deltas)[4],
       ++count;
     }
   }
-  const int64_t kept = batched_nms(boxes, scores, levels, count, config.nms_thresh, arena, keep);
+  const int64_t kept = batched_nms(boxes, scores, levels, count, config.nms_thresh, nms_scratch, keep);
   if (kept < 0) {
     return Status::Error(StatusCode::kWorkspaceTooSmall, "rpn: workspace too small for NMS");
   }

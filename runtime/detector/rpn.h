@@ -10,6 +10,7 @@
 #include <cstddef>
 
 #include "core/arena.h"
+#include "core/stage_plan.h"
 #include "detector/anchors.h"
 #include "detector/conv_weights.h"
 #include "detector/fpn.h"
@@ -63,10 +64,8 @@ Status run_rpn(const RpnWeights& weights, const RpnConfig& config, const FpnFeat
                Arena& arena, Executor& executor, Proposals* out);
 
 namespace rpn_plan {
-using trunk_plan::buffer;
-using trunk_plan::max2;
+using stage_plan::max2;
 constexpr std::size_t kLevel0 = std::size_t(fpn_level_size(0)) * fpn_level_size(0);
-constexpr std::size_t kHeadOutputs = buffer(kTotalAnchors) + buffer(4 * std::size_t(kTotalAnchors));
 // The head's 3x3 conv: Winograd F(2,3) on the kWinogradLevels finest levels (80, 40, 20 at
 // kPad = 320; faster there than im2col, bench_kernels), its weights transformed once per
 // call of rpn_head and kept over the levels; conv2d on the coarser ones. Not F(4,3): its
@@ -80,22 +79,49 @@ constexpr std::size_t kHeadConvScratch = max2(
     conv2d_scratch_bytes(),
     winograd_conv3x3_transformed_scratch_bytes(kWinogradTile, kFpnChannels, kFpnChannels,
                                                fpn_level_size(0), fpn_level_size(0)));
-constexpr std::size_t kHeadTemps = buffer(kWinogradWeightFloats) + buffer(256 * kLevel0) +
-                                   buffer(3 * kLevel0) + buffer(12 * kLevel0) + kHeadConvScratch;
 constexpr std::size_t min_size(std::size_t a, std::size_t b) { return a < b ? a : b; }
 // The most candidates the per-level top-n can give (3375 at kPad = 320).
 constexpr std::size_t kCandidates =
     min_size(kMaxPreNmsTopN, anchors_in_level(0)) + min_size(kMaxPreNmsTopN, anchors_in_level(1)) +
     min_size(kMaxPreNmsTopN, anchors_in_level(2)) + min_size(kMaxPreNmsTopN, anchors_in_level(3)) +
     min_size(kMaxPreNmsTopN, anchors_in_level(4));
-constexpr std::size_t kFilterTemps =
-    buffer(sizeof(ScoredIndex) / sizeof(float) * kLevel0 * kAnchorsPerLocation) +
-    buffer(4 * kCandidates) + buffer(kCandidates) + buffer(kCandidates) +
-    buffer(2 * kCandidates) + batched_nms_scratch_bytes(kCandidates, kFpnLevels);
+
+// The memory of each step (core/stage_plan.h). rpn_head: the transformed conv weights,
+// kept over the levels, then one level at a time (the finest is the largest) its conv
+// output, logits and deltas and its convs' scratch, carved.
+using stage_plan::Row;
+enum : int { kTransformed, kLevelConv, kLevelLogits, kLevelDeltas, kLevelScratch, kHeadRows };
+constexpr Row kHeadRow[kHeadRows] = {
+    {sizeof(float) * kWinogradWeightFloats, 0, 1},
+    {sizeof(float) * kFpnChannels * kLevel0, 1, 1},
+    {sizeof(float) * kAnchorsPerLocation * kLevel0, 1, 1},
+    {sizeof(float) * 4 * kAnchorsPerLocation * kLevel0, 1, 1},
+    {kHeadConvScratch, 1, 1},
+};
+// rpn_filter_proposals: the finest level's top-k items, the candidates of every level,
+// then batched NMS over them in an arena carved for its worst case.
+enum : int { kItems, kBoxes, kScores, kLevels, kKeep, kNms, kFilterRows };
+constexpr Row kFilterRow[kFilterRows] = {
+    {sizeof(ScoredIndex) * kLevel0 * kAnchorsPerLocation, 0, 1},
+    {sizeof(float) * 4 * kCandidates, 0, 1},
+    {sizeof(float) * kCandidates, 0, 1},
+    {sizeof(int32_t) * kCandidates, 0, 1},
+    {sizeof(int64_t) * kCandidates, 0, 1},
+    {batched_nms_scratch_bytes(kCandidates, kFpnLevels), 1, 1},
+};
+// run_rpn: the head's outputs, then the head (step 0) and the filter (step 1).
+enum : int { kObjectness, kDeltas, kHead, kFilter, kRows };
+constexpr Row kRow[kRows] = {
+    {sizeof(float) * kTotalAnchors, 0, 1},
+    {sizeof(float) * 4 * kTotalAnchors, 0, 1},
+    {stage_plan::peak(kHeadRow), 0, 0},
+    {stage_plan::peak(kFilterRow), 1, 1},
+};
+static_assert(stage_plan::stacked(kHeadRow) && stage_plan::stacked(kFilterRow) && stage_plan::stacked(kRow),
+              "rpn_plan: rows not a stack");
 }  // namespace rpn_plan
 
 // Arena bytes run_rpn() needs free (all released before it returns).
-constexpr std::size_t kRpnArenaBytes =
-    rpn_plan::kHeadOutputs + rpn_plan::max2(rpn_plan::kHeadTemps, rpn_plan::kFilterTemps) + kAlignment;
+constexpr std::size_t kRpnArenaBytes = stage_plan::peak(rpn_plan::kRow);
 
 }  // namespace lwit

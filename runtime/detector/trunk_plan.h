@@ -67,10 +67,9 @@ constexpr std::size_t kFpnTemps = buffer(256 * kS4 * kS4) + buffer(256 * kS8 * k
                                   buffer(256 * kS16 * kS16) + buffer(256 * kS32 * kS32) +
                                   kFpnConvScratch;
 
-// run_trunk: pyramid, then C2..C5, then max(backbone temporaries, FPN temporaries).
-// + kAlignment for the first buffer's alignment pad at an unaligned arena position.
-constexpr std::size_t kTrunkArenaBytes =
-    kFpnOutputBytes + kBackboneOutputs + max2(kBackboneTemps, kFpnTemps) + kAlignment;
+// run_trunk from a kAlignment-aligned position: pyramid, then C2..C5, then max(backbone
+// temporaries, FPN temporaries).
+constexpr std::size_t kTrunkArenaBytes = kFpnOutputBytes + kBackboneOutputs + max2(kBackboneTemps, kFpnTemps);
 
 }  // namespace trunk_plan
 

@@ -23,3 +23,6 @@ lwit_add_doctest(test_mask_batch_views SOURCES test_mask_batch_views.cpp LIBS lw
 # for bit, and the detector without them (per-call transform) bit-identical.
 lwit_add_doctest(test_winograd_weights SOURCES test_winograd_weights.cpp LIBS lwit_io lwit_threads
                  LABELS detector FIXTURES "detector_ref;model_ref")
+# The detector's memory plan: every stage's arena high water equals its plan constant.
+lwit_add_doctest(test_detector_plan SOURCES test_detector_plan.cpp LIBS lwit_io lwit_threads LABELS detector
+                 FIXTURES "detector_ref;model_ref")
