@@ -85,7 +85,7 @@ class Agent(_lwit.Agent):
     """The agent of one robot: Agent(model_path, threads=2).
 
     Maps the weight file read-only (never copied; it is checked once, all of it), allocates
-    the agent's workspace (116 MiB, lwit::kAgentConcurrentWorkspaceBytes; pages the run
+    the agent's workspace (115.7 MiB, lwit::kAgentConcurrentWorkspaceBytes; pages the run
     never touches stay unallocated) and a pool of `threads` threads (1: the calling thread
     only; 0: all cores). Results are identical for any thread count. One call at a time
     per agent (calls from several Python threads wait for each other); step() and

@@ -19,12 +19,13 @@
 
 namespace lwit {
 
-static_assert(kAgentWorkspaceBytes >= agent_plan::kRequired,
-              "lwit/agent.h: kAgentWorkspaceBytes is smaller than the detector + policy need "
-              "(agent_plan::kRequired): raise it");
-static_assert(kAgentConcurrentWorkspaceBytes >= agent_plan::kRequiredConcurrent,
-              "lwit/agent.h: kAgentConcurrentWorkspaceBytes is smaller than two detector arenas + "
-              "the agent's state need (agent_plan::kRequiredConcurrent): raise it");
+// The public sizes are the plan's, exactly (a public header cannot include the detector's
+// headers, so they are written out there): when the plan changes, set them to the values
+// test_agent_frames prints.
+static_assert(kAgentWorkspaceBytes == agent_plan::kRequired,
+              "lwit/agent.h: kAgentWorkspaceBytes must equal agent_plan::kRequired");
+static_assert(kAgentConcurrentWorkspaceBytes == agent_plan::kRequiredConcurrent,
+              "lwit/agent.h: kAgentConcurrentWorkspaceBytes must equal agent_plan::kRequiredConcurrent");
 
 // All the memory is the workspace: the Agent object is the policy's episode state and a
 // few pointers (the tables live in the workspace's kept part).

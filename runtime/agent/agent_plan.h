@@ -2,8 +2,9 @@
 // a byte range live over a span of the step's ticks, derived from the detector's and the
 // policy's constants. The compiler checks that no two uses live at the same time share a
 // byte, and the workspace sizes come out of the tables; agent.cpp gives every call an arena
-// over exactly its use's range. Checked against the public kAgentWorkspaceBytes and
-// kAgentConcurrentWorkspaceBytes (lwit/agent.h) in agent.cpp.
+// over exactly its use's range. The public kAgentWorkspaceBytes and
+// kAgentConcurrentWorkspaceBytes (lwit/agent.h) are static_asserted equal to kRequired and
+// kRequiredConcurrent in agent.cpp.
 #pragma once
 
 #include <cstddef>
@@ -134,7 +135,9 @@ constexpr std::size_t kScratch = extent(kUse);
 // Begin_episode and step_detections run the policy alone, at the scratch's start.
 constexpr Use kPolicyAlone = {0, kPolicyWorkspaceBytes, 0, 0};
 
-// + kAlignment: the workspace may start anywhere.
+// The workspace sizes: the scratch's extent after the kept part, + kAlignment as the
+// workspace may start anywhere. Exact, as the stages' constants are (detector/
+// test_detector_plan): a step's Agent::workspace_high_water() reaches them (test_agent_frames).
 constexpr std::size_t kRequired = kAlignment + kKept + serial::kScratch;
 constexpr std::size_t kRequiredConcurrent = kAlignment + kKept + max2(concurrent::kScratch, serial::kScratch);
 }  // namespace agent_plan

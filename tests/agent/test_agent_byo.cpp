@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "agent_result_bytes.h"
 #include "alloc_counter.h"
 #include "episode.h"
 #include "lwit/agent.h"
@@ -42,23 +43,6 @@ LoadedEpisode load(const std::string& name) {
   return e;
 }
 
-template <typename T>
-void append(const T* v, std::size_t n, std::vector<uint8_t>* out) {
-  const uint8_t* p = reinterpret_cast<const uint8_t*>(v);
-  out->insert(out->end(), p, p + n * sizeof(T));
-}
-
-// The defined fields of a record (p_mask beyond p_mask_count is not defined).
-void append_record(const lwit::PolicyTimestep& ts, std::vector<uint8_t>* out) {
-  const int32_t ints[6] = {ts.t, ts.instr, ts.action, ts.object, ts.mask_det, ts.p_mask_count};
-  append(ints, 6, out);
-  append(ts.p_action, lwit::kActions, out);
-  append(ts.p_instr_action, lwit::kNA, out);
-  append(ts.p_instr_object, lwit::kNO, out);
-  append(ts.view_gate, lwit::kK, out);
-  append(ts.p_mask, static_cast<std::size_t>(ts.p_mask_count), out);
-}
-
 // Every policy record and selected detection of a whole episode, as bytes. No doctest
 // macro inside the counted region (they may allocate): the first error is kept instead.
 std::vector<uint8_t> run_episode(lwit::Agent& agent, const LoadedEpisode& e, lwit::Executor& ex,
@@ -74,9 +58,9 @@ std::vector<uint8_t> run_episode(lwit::Agent& agent, const LoadedEpisode& e, lwi
     for (std::size_t i = 0; error.ok() && i < e.frames.size(); ++i) {
       error = agent.step_detections(e.frames[i].detections.get(), nullptr, ex, &r);
       if (!error.ok()) break;
-      for (int i = 0; i < r.policy->timestep_count; ++i) append_record(r.policy->timesteps[i], &bytes);
+      for (int i = 0; i < r.policy->timestep_count; ++i) lwit_test::append_timestep(r.policy->timesteps[i], &bytes);
       const int32_t picked[3] = {r.action, r.object_det, r.object_label};
-      append(picked, 3, &bytes);
+      lwit_test::append_bytes(picked, 3, &bytes);
       if (r.done) break;
     }
     *allocations = counter.count();
@@ -221,7 +205,7 @@ TEST_CASE("workspace sizes: the layout follows the size; too small or null is re
   s = agent->step_detections(e.frames[1].detections.get(), nullptr, ex, &r);
   REQUIRE_MESSAGE(s.ok(), s.message);
   std::vector<uint8_t> after;
-  for (int i = 0; i < r.policy->timestep_count; ++i) append_record(r.policy->timesteps[i], &after);
+  for (int i = 0; i < r.policy->timestep_count; ++i) lwit_test::append_timestep(r.policy->timesteps[i], &after);
 
   Fixture fx;  // an agent that never saw the refused init
   lwit::AgentStepResult q;
@@ -232,7 +216,7 @@ TEST_CASE("workspace sizes: the layout follows the size; too small or null is re
   s = fx.agent->step_detections(e.frames[1].detections.get(), nullptr, ex, &q);
   REQUIRE_MESSAGE(s.ok(), s.message);
   std::vector<uint8_t> expected;
-  for (int i = 0; i < q.policy->timestep_count; ++i) append_record(q.policy->timesteps[i], &expected);
+  for (int i = 0; i < q.policy->timestep_count; ++i) lwit_test::append_timestep(q.policy->timesteps[i], &expected);
   CHECK(!expected.empty());
   CHECK(after == expected);
   agent.reset();

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "agent/agent_plan.h"
+#include "agent_result_bytes.h"
 #include "alloc_counter.h"
 #include "episode.h"
 #include "lwit/agent.h"
@@ -24,38 +25,6 @@
 namespace {
 
 using lwit_test::Workspace;  // tests/support/test_harness.h
-
-template <typename T>
-void append(const T* v, std::size_t n, std::vector<uint8_t>* out) {
-  const uint8_t* p = reinterpret_cast<const uint8_t*>(v);
-  out->insert(out->end(), p, p + n * sizeof(T));
-}
-
-// The defined content of a step's result.
-void append_result(const lwit::AgentStepResult& r, std::vector<uint8_t>* out) {
-  const int32_t ints[5] = {r.action, r.object, r.object_det, r.object_label, r.has_mask ? 1 : 0};
-  append(ints, 5, out);
-  append(r.object_box, 4, out);
-  for (int k = 0; k < lwit::kK; ++k) {
-    const lwit::ViewDetections& v = r.views[k];
-    const std::size_t n = static_cast<std::size_t>(v.count);
-    append(&v.count, 1, out);
-    append(&v.boxes[0][0], 4 * n, out);
-    append(v.labels, n, out);
-    append(v.scores, n, out);
-    append(&v.features[0][0], lwit::kF * n, out);
-  }
-  if (r.has_mask) append(r.mask, lwit::kH * lwit::kW, out);
-  for (int i = 0; i < r.policy->timestep_count; ++i) {
-    const lwit::PolicyTimestep& ts = r.policy->timesteps[i];
-    const int32_t t[6] = {ts.t, ts.instr, ts.action, ts.object, ts.mask_det, ts.p_mask_count};
-    append(t, 6, out);
-    append(ts.p_action, lwit::kActions, out);
-    append(ts.p_instr_object, lwit::kNO, out);
-    append(ts.view_gate, lwit::kK, out);
-    append(ts.p_mask, static_cast<std::size_t>(ts.p_mask_count), out);
-  }
-}
 
 struct Frames {
   lwit_io::Episode episode;
@@ -93,7 +62,7 @@ std::vector<uint8_t> run_episode(lwit::Agent& agent, const Frames& e, lwit::Exec
       for (int k = 0; k < lwit::kK; ++k) views[k] = e.frames[i].images[k].pixels.data();
       error = agent.step(views, ex, &r);
       if (!error.ok()) break;
-      append_result(r, &bytes);
+      lwit_test::append_result(r, &bytes);
       *masks += r.has_mask ? 1 : 0;
       if (r.done) break;
     }
@@ -150,18 +119,20 @@ TEST_CASE("whole episodes from frames: no heap allocation, identical across layo
     if (reference.empty()) reference = bytes;
     CHECK(bytes == reference);
   }
-  MESSAGE("workspace high water: minimum layout ", serial_views->workspace_high_water(),
-          " of kAgentWorkspaceBytes ", lwit::kAgentWorkspaceBytes, "; concurrent layout ",
-          concurrent_views->workspace_high_water(), " of kAgentConcurrentWorkspaceBytes ",
-          lwit::kAgentConcurrentWorkspaceBytes);
+  MESSAGE("workspace high water: minimum layout ", serial_views->workspace_high_water(), " (plan ",
+          lwit::agent_plan::kRequired, ", kAgentWorkspaceBytes ", lwit::kAgentWorkspaceBytes,
+          "); concurrent layout ", concurrent_views->workspace_high_water(), " (plan ",
+          lwit::agent_plan::kRequiredConcurrent, ", kAgentConcurrentWorkspaceBytes ",
+          lwit::kAgentConcurrentWorkspaceBytes, ")");
   CHECK(serial_views->workspace_high_water() <= lwit::kAgentWorkspaceBytes);
   CHECK(concurrent_views->workspace_high_water() <= lwit::kAgentConcurrentWorkspaceBytes);
   // The second detector arena was used: the concurrent layout is needed, not just allowed.
   CHECK(concurrent_views->workspace_high_water() > lwit::kAgentWorkspaceBytes);
-  // The plan (agent_plan.h) bounds what the step really uses, in both layouts. Not equal:
-  // the detector's own budget formulas (kDetectorArenaBytes, ...) are upper bounds.
-  CHECK(serial_views->workspace_high_water() <= lwit::agent_plan::kRequired);
-  CHECK(concurrent_views->workspace_high_water() <= lwit::agent_plan::kRequiredConcurrent);
-  MESSAGE("plan minus measured: serial ", lwit::agent_plan::kRequired - serial_views->workspace_high_water(),
-          " bytes, concurrent ", lwit::agent_plan::kRequiredConcurrent - concurrent_views->workspace_high_water());
+  // The plan (agent_plan.h over the stages' tables) is what a step uses, in both layouts:
+  // the measured high-water mark (with the kAlignment allowance for the workspace's start)
+  // equals it, and the public constants are it.
+  CHECK(serial_views->workspace_high_water() == lwit::agent_plan::kRequired);
+  CHECK(concurrent_views->workspace_high_water() == lwit::agent_plan::kRequiredConcurrent);
+  CHECK(lwit::kAgentWorkspaceBytes == lwit::agent_plan::kRequired);
+  CHECK(lwit::kAgentConcurrentWorkspaceBytes == lwit::agent_plan::kRequiredConcurrent);
 }
