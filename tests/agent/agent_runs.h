@@ -11,6 +11,7 @@
 
 #include <doctest/doctest.h>
 
+#include "agent_result_bytes.h"
 #include "episode.h"
 #include "lwit/agent.h"
 
@@ -34,47 +35,9 @@ inline void load_episode(const std::string& dir, int count, LoadedEpisode* e) {
   for (const std::string& s : e->episode.instructions) e->instructions.push_back(s.c_str());
 }
 
-template <typename T>
-void append(const T* v, std::size_t n, std::vector<uint8_t>* out) {
-  const uint8_t* p = reinterpret_cast<const uint8_t*>(v);
-  out->insert(out->end(), p, p + n * sizeof(T));
-}
-
-// The defined content of a policy step's result (p_mask beyond p_mask_count is not defined).
-inline void append_policy_result(const lwit::PolicyStepResult& p, std::vector<uint8_t>* out) {
-  const int32_t head[6] = {p.done ? 1 : 0, p.action, p.object, p.has_mask_det ? 1 : 0, p.mask_det, p.timestep_count};
-  append(head, 6, out);
-  for (int i = 0; i < p.timestep_count; ++i) {
-    const lwit::PolicyTimestep& ts = p.timesteps[i];
-    const int32_t t[6] = {ts.t, ts.instr, ts.action, ts.object, ts.mask_det, ts.p_mask_count};
-    append(t, 6, out);
-    append(ts.p_action, lwit::kActions, out);
-    append(ts.p_instr_action, lwit::kNA, out);
-    append(ts.p_instr_object, lwit::kNO, out);
-    append(ts.view_gate, lwit::kK, out);
-    append(ts.p_mask, static_cast<std::size_t>(ts.p_mask_count), out);
-  }
-}
-
-// The defined content of a step's result: the selected object, every view's detections,
-// the mask, and the policy's result.
-inline void append_result(const lwit::AgentStepResult& r, std::vector<uint8_t>* out) {
-  const int32_t ints[6] = {r.done ? 1 : 0, r.action, r.object, r.object_det, r.object_label, r.has_mask ? 1 : 0};
-  append(ints, 6, out);
-  append(&r.object_score, 1, out);
-  append(r.object_box, 4, out);
-  for (int k = 0; k < lwit::kK; ++k) {
-    const lwit::ViewDetections& v = r.views[k];
-    const std::size_t n = static_cast<std::size_t>(v.count);
-    append(&v.count, 1, out);
-    append(&v.boxes[0][0], 4 * n, out);
-    append(v.labels, n, out);
-    append(v.scores, n, out);
-    append(&v.features[0][0], lwit::kF * n, out);
-  }
-  if (r.has_mask) append(r.mask, lwit::kH * lwit::kW, out);
-  append_policy_result(*r.policy, out);
-}
+// Results as bytes: tests/support/agent_result_bytes.h.
+using lwit_test::append_policy_result;
+using lwit_test::append_result;
 
 // A whole episode (begin_episode, then a step per frame until done) as bytes: from the
 // frames' detections (step_detections, with the center masks when the frame has them) or
