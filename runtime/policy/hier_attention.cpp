@@ -16,14 +16,10 @@ void hier_attention_keys(const PolicyWeights& w, const float* s, PolicyEpisodeSt
   gemv(kD, kD, w.gate_weight, kD, s, nullptr, state.instr_gate_key, false, executor);
 }
 
-Status hier_attention(const ProjectedViews& views, const PolicyEpisodeState& state, float* v_t,
-                      float* view_gate, Arena& scratch) {
-  const ArenaScope scope(scratch);
-  float* alpha = scratch.alloc<float>(kN);
-  float* per_view = scratch.alloc<float>(kK * kD);  // v^k
-  if (scratch.failed()) {
-    return Status::Error(StatusCode::kWorkspaceTooSmall, "hierarchical attention: workspace too small");
-  }
+void hier_attention(const ProjectedViews& views, const PolicyEpisodeState& state, float* v_t,
+                    float* view_gate, HierAttentionScratch* scratch) {
+  float* alpha = scratch->alpha;
+  float* per_view = &scratch->per_view[0][0];
   const int ld = views.columns;
   for (int k = 0; k < kK; ++k) {
     float* vk = per_view + k * kD;
@@ -47,7 +43,6 @@ Status hier_attention(const ProjectedViews& views, const PolicyEpisodeState& sta
     view_gate[k] = sigmoid(dot(vk, state.instr_gate_key, kD));  // W_g s
     for (int j = 0; j < kD; ++j) v_t[j] += view_gate[k] * vk[j];
   }
-  return Status::Ok();
 }
 
 }  // namespace lwit

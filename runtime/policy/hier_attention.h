@@ -2,7 +2,6 @@
 // then a sigmoid gate per view, fused into one visual feature v_t.
 #pragma once
 
-#include "core/arena.h"
 #include "lwit/detections.h"
 #include "lwit/executor.h"
 #include "lwit/policy.h"
@@ -22,15 +21,20 @@ struct ProjectedViews {
   const float* scores[kK];   // rho^k_n (the caller's detections)
 };
 
-constexpr std::size_t kHierAttentionScratchBytes = (kN + kK * kD) * sizeof(float) + 2 * kAlignment;
+// hier_attention's scratch, carved for it by the caller (Policy::step: at the start of the
+// stages' reserved scratch), so that the stage cannot fail.
+struct HierAttentionScratch {
+  float alpha[kN];          // one view's attention weights
+  float per_view[kK][kD];   // v^k
+};
+constexpr std::size_t kHierAttentionScratchBytes = sizeof(HierAttentionScratch);
 
 // W_s^k s (into state.instr_view_keys) and W_g s (state.instr_gate_key), once per instruction.
 void hier_attention_keys(const PolicyWeights& w, const float* s, PolicyEpisodeState& state,
                          Executor& executor);
 
 // v_t (kD) and the view gates g^k (kK) from the keys of the current instruction.
-// kWorkspaceTooSmall when the arena has less than kHierAttentionScratchBytes.
-Status hier_attention(const ProjectedViews& views, const PolicyEpisodeState& state, float* v_t,
-                      float* view_gate, Arena& scratch);
+void hier_attention(const ProjectedViews& views, const PolicyEpisodeState& state, float* v_t,
+                    float* view_gate, HierAttentionScratch* scratch);
 
 }  // namespace lwit

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <new>
 
 #include "core/arena.h"
 #include "kernels/gemm.h"
@@ -178,7 +179,8 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
   // The projection and the per-timestep stages take their scratch after this mark; reserve
   // the most they need.
   const std::size_t stages = arena.mark();
-  if (arena.alloc_bytes(kStageBytes) == nullptr) {
+  void* stage_scratch = arena.alloc_bytes(kStageBytes);
+  if (stage_scratch == nullptr) {
     return workspace_too_small("step", workspace_bytes);
   }
   arena.release(stages);
@@ -217,9 +219,9 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
     instruction_decoder_step(weights_, *tables_, s, state_, rec.p_instr_action,
                              rec.p_instr_object, gates, executor);
     substitute_nav(weights_, rec.p_instr_action, rec.p_instr_object, state_.prev_instr_action, q_a, q_o);
-    // The stages' scratch was reserved above, so these checks never fire after the episode
-    // state has started to change.
-    LWIT_RETURN_IF_ERROR(hier_attention(projected, state_, v_t, rec.view_gate, arena));
+    // The stages' scratch was reserved above: hier_attention's is carved at its start, and
+    // the other stages' checks never fire after the episode state has started to change.
+    hier_attention(projected, state_, v_t, rec.view_gate, ::new (stage_scratch) HierAttentionScratch);
     LWIT_RETURN_IF_ERROR(
         action_decoder_step(weights_, v_t, q_a, q_o, state_, rec.p_action, arena, executor));
     rec.action = argmax(rec.p_action, kActions);
