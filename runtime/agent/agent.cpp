@@ -19,12 +19,15 @@
 
 namespace lwit {
 
-// The public sizes are the plan's, exactly (a public header cannot include the detector's
-// headers, so they are written out there): when the plan changes, set them to the values
-// test_agent_frames prints.
-static_assert(kAgentWorkspaceBytes == agent_plan::kRequired,
+// The public sizes are the plan's, exactly, on LP64 targets (x86-64, AArch64), where they
+// are written out (a public header cannot include the detector's headers): when the plan
+// changes, set them to the values test_agent_frames prints. Elsewhere (smaller pointers,
+// smaller records) the plan is smaller and the public sizes are an upper bound.
+constexpr bool kLp64 = sizeof(void*) == 8 && sizeof(long) == 8;
+static_assert(kLp64 ? kAgentWorkspaceBytes == agent_plan::kRequired : kAgentWorkspaceBytes >= agent_plan::kRequired,
               "lwit/agent.h: kAgentWorkspaceBytes must equal agent_plan::kRequired");
-static_assert(kAgentConcurrentWorkspaceBytes == agent_plan::kRequiredConcurrent,
+static_assert(kLp64 ? kAgentConcurrentWorkspaceBytes == agent_plan::kRequiredConcurrent
+                    : kAgentConcurrentWorkspaceBytes >= agent_plan::kRequiredConcurrent,
               "lwit/agent.h: kAgentConcurrentWorkspaceBytes must equal agent_plan::kRequiredConcurrent");
 
 // All the memory is the workspace: the Agent object is the policy's episode state and a

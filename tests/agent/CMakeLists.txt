@@ -53,6 +53,15 @@ lwit_add_doctest(test_agent_frames_faults SOURCES test_agent_frames_faults.cpp
 # (Left out, like the other lwit_io tests, in a build without lwit_io.)
 if(TEST test_agent_faults)
   set_tests_properties(test_agent_faults PROPERTIES TIMEOUT 900)
+  # Under the sanitizers the two workspace sweeps (a policy step per size or alignment:
+  # over 10 minutes under ASan) are left to the plain build's run; the other cases run.
+  if(LWIT_SANITIZE)
+    set_tests_properties(test_agent_faults PROPERTIES LABELS "agent;slow")
+    add_test(NAME test_agent_faults_sanitized COMMAND test_agent_faults
+      "--test-case-exclude=Agent: the minimum workspace*,Policy: a workspace of any size*")
+    set_tests_properties(test_agent_faults_sanitized PROPERTIES LABELS agent FIXTURES_REQUIRED policy_ref
+      TIMEOUT 900)
+  endif()
 endif()
 if(TEST test_agent_frames_faults)
   set_tests_properties(test_agent_frames_faults PROPERTIES TIMEOUT 1800)
