@@ -45,6 +45,16 @@ def requantize(acc, mult, shift, zo, lo=0, hi=255):
     return np.clip(v + zo, lo, hi).astype(np.uint8)
 
 
+def residual_term(x, zx, mult, shift):
+    """The residual tensor's contribution to a layer's accumulators (FORMAT.md
+    "Quantisation", residual): ((x - zx) * mult[o] + 2^(shift[o]-1)) >> shift[o], i.e. x
+    rescaled to the accumulator's unit with the one rounding rule; x u8, mult and shift
+    broadcast against x as in requantize."""
+    v = (np.asarray(x, np.int64) - int(zx)) * np.asarray(mult, np.int64)
+    shift = np.asarray(shift, np.int64)
+    return (v + (np.int64(1) << (shift - 1))) >> shift
+
+
 def int8_gemm(w, x, zx, bias=None):
     """acc [out, n] (int64 values of int32) of w s8 [out, K] and x u8 [K, n]."""
     w = np.asarray(w, dtype=np.int64)

@@ -6,6 +6,7 @@ import zlib
 import numpy as np
 
 from . import sizes
+from .int8_scheme import pack_int8_rows4
 
 MAGIC = b"LWITMODL"
 VERSION = 1
@@ -35,6 +36,9 @@ LAYOUT_WINOGRAD_F4 = 2
 WINOGRAD_F4_POINTS = 36
 WINOGRAD_F4_POINT_PAD = 16  # winograd_detail::kPointPad
 WINOGRAD_F4_SUFFIX = "_wf4"
+# An i8 weight [out, ...] stored as `out` rows of K bytes, each zero-padded to a multiple of
+# 4 (int8-rows4): the int8 GEMM's W operand (int8_scheme.pack_int8_rows4).
+LAYOUT_INT8_ROWS4 = 4
 
 
 def pack_fc_panels(w):
@@ -61,6 +65,20 @@ def unpack_fc_panels(stored, shape, name="tensor"):
     if np.any(full[rows:] != 0):
         raise ValueError(f"{name}: layout 1 padding rows are not zero")
     return np.ascontiguousarray(full[:rows])
+
+def unpack_int8_rows4(stored, shape, name="tensor"):
+    """The i8 array of logical shape `shape` back from its layout 4 storage; the row
+    padding must be zero."""
+    out = shape[0]
+    k = int(np.prod(shape[1:], dtype=np.int64))
+    row = (k + 3) // 4 * 4
+    if stored.size != out * row:
+        raise ValueError(f"{name}: {stored.size} bytes stored, layout 4 of {list(shape)} needs {out} x {row}")
+    rows = stored.reshape(out, row)
+    if np.any(rows[:, k:] != 0):
+        raise ValueError(f"{name}: layout 4 row padding is not zero")
+    return np.ascontiguousarray(rows[:, :k]).reshape(shape)
+
 
 def _f32(x):
     return np.float32(x)
@@ -207,7 +225,9 @@ def write_lwt(path, meta, tensors, layouts=None, progress=None):
     """Write tensors ({name: numpy array}) and meta (dict as default_meta) to path.
     layouts: optional {name: layout code}; a tensor in LAYOUT_FC_PANELS is given logical
     (row-major [out, in]) and stored packed, one in LAYOUT_WINOGRAD_F4 is given as the conv
-    weight [out, in, 3, 3] and stored as its transform; other codes store the array as given.
+    weight [out, in, 3, 3] and stored as its transform, one in LAYOUT_INT8_ROWS4 is given as
+    the i8 weight in its logical shape and stored as padded rows; other codes store the
+    array as given.
     progress(i, n, name) is called per tensor."""
     layouts = layouts or {}
     unknown = sorted(set(layouts) - set(tensors))
@@ -229,7 +249,8 @@ def write_lwt(path, meta, tensors, layouts=None, progress=None):
             raise ValueError(f"tensor {name}: {a.ndim} dimensions, at most 4")
         arrays.append(np.asarray(a, dtype=dt, order="C"))  # keeps ndim 0 (ascontiguousarray would not)
         pack = {LAYOUT_FC_PANELS: pack_fc_panels,
-                LAYOUT_WINOGRAD_F4: pack_winograd_f4}.get(layouts.get(name, LAYOUT_ROW_MAJOR))
+                LAYOUT_WINOGRAD_F4: pack_winograd_f4,
+                LAYOUT_INT8_ROWS4: pack_int8_rows4}.get(layouts.get(name, LAYOUT_ROW_MAJOR))
         if pack:
             try:
                 stored.append(pack(arrays[-1]))
@@ -280,8 +301,8 @@ def write_lwt(path, meta, tensors, layouts=None, progress=None):
 
 def read_lwt(path, unpack=True):
     """Read a file written by write_lwt: (meta dict, {name: array}, {name: layout}).
-    Layout 1 tensors come back row-major in their logical shape, layout 2 ones as their
-    (36, out, in) transform planes (unpack=False: both as stored, 1-D). Checks the structure and the checksums (the C++ reader is the thorough one)."""
+    Layout 1 and 4 tensors come back row-major in their logical shape, layout 2 ones as
+    their (36, out, in) transform planes (unpack=False: all three as stored, 1-D). Checks the structure and the checksums (the C++ reader is the thorough one)."""
     raw = open(path, "rb").read()
     (magic, version, header_bytes, file_bytes, meta_offset, meta_bytes, count, table_offset,
      entry_bytes, meta_crc, data_offset, data_bytes, table_crc) = struct.unpack_from(
@@ -314,6 +335,8 @@ def read_lwt(path, unpack=True):
             tensors[name] = unpack_fc_panels(array, shape, f"{path}: tensor {name}") if unpack else array
         elif layout == LAYOUT_WINOGRAD_F4:
             tensors[name] = unpack_winograd_f4(array, shape, f"{path}: tensor {name}") if unpack else array
+        elif layout == LAYOUT_INT8_ROWS4:
+            tensors[name] = unpack_int8_rows4(array, shape, f"{path}: tensor {name}") if unpack else array
         else:
             tensors[name] = array.reshape(shape)
         layouts[name] = layout

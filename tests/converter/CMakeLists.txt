@@ -19,6 +19,7 @@ set_tests_properties(fixtures_model PROPERTIES
 lwit_add_pytest(converter_bn_fold ${CMAKE_CURRENT_SOURCE_DIR}/test_bn_fold.py)
 lwit_add_pytest(converter_layouts ${CMAKE_CURRENT_SOURCE_DIR}/test_lwt_layouts.py)
 lwit_add_pytest(converter_int8_scheme ${CMAKE_CURRENT_SOURCE_DIR}/test_int8_scheme.py)
+lwit_add_pytest(converter_int8_layers ${CMAKE_CURRENT_SOURCE_DIR}/test_int8_layers.py)
 lwit_add_pytest(converter_policy ${CMAKE_CURRENT_SOURCE_DIR}/test_convert_policy.py)
 lwit_add_pytest(converter_detector ${CMAKE_CURRENT_SOURCE_DIR}/test_convert_detector.py)
 set_tests_properties(converter_detector PROPERTIES FIXTURES_REQUIRED detector_ref)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lwit import lwt_format, sizes
+from lwit import int8_layers, lwt_format, sizes
 
 VOCAB = ["<<pad>>", "<<seg>>", "<<goal>>", "<<unk>>", "the", "apple", "put", "knife",
          "a", "tomato", "\u00fcber", "a1"]
@@ -61,6 +61,28 @@ def quantized_layer(**changes):
     for suffix, value in changes.items():
         q["test.q." + suffix.replace("__", ".")] = value
     return q
+
+
+def int8_code(o, k):
+    """The s8 code of element (o, k) of int8_layer.lwt's weight: each row reaches 127."""
+    return 127 if k == 0 else (o * 27 + k) * 37 % 255 - 127
+
+
+def int8_layer_file(out_dir):
+    """int8_layer.lwt: a file of the converter's int8 writer (int8_layers.layer_tensors, meta
+    quantization 1): a conv [5, 3, 3, 3] (K = 27, rows padded to 28 in layout 4) whose
+    weights are exactly code(o, k) x 0.01 (o + 1), with a residual input."""
+    codes = np.array([[int8_code(o, k) for k in range(27)] for o in range(5)], np.float64)
+    w = (codes * (0.01 * (np.arange(5)[:, None] + 1))).astype(np.float32).reshape(5, 3, 3, 3)
+    b = np.array([0.5, -0.25, 0.0, 1.0, -2.0], np.float32)
+    t, layouts = int8_layers.layer_tensors("detector.test.conv", w, b, int8_layers.Activation(0.02, 3),
+                                           int8_layers.Activation(0.05, 0),
+                                           residual=int8_layers.Activation(0.1, 7))
+    t.update(lwt_format.metadata_tensors(VOCAB))
+    path = out_dir / "int8_layer.lwt"
+    lwt_format.write_lwt(path, lwt_format.default_meta(len(VOCAB), quantization=1), t, layouts=layouts)
+    lwt_format.read_lwt(path)
+    return path
 
 
 def write(out_dir, name, tensors, meta=None):
@@ -185,7 +207,8 @@ def main():
     write(out_dir, "bad_size_d.lwt", small_tensors(), meta)
     for name, tensors in bad_files().items():
         write(out_dir, name, tensors)
-    print(f"wrote {len(bad_files()) + 3} files to {out_dir}")
+    int8_layer_file(out_dir)
+    print(f"wrote {len(bad_files()) + 4} files to {out_dir}")
     return 0
 
 

@@ -293,3 +293,52 @@ TEST_CASE("skipping data checksums still opens and reads the same") {
   REQUIRE_MESSAGE(s.ok(), s.message);
   CHECK(model.vocab_index("tomato", 6) == 9);
 }
+
+TEST_CASE("an int8 layer written by the converter's int8 writer reads in place") {
+  // int8_layer.lwt (make_weight_fixtures.py int8_layer_file): int8_layers.layer_tensors of a
+  // conv [5, 3, 3, 3] whose weights are code(o, k) x 0.01 (o + 1), with a residual input.
+  const FileBuffer file = lwit_test::read_file(lwit_test::weights_fixture("int8_layer.lwt"));
+  REQUIRE_MESSAGE(!file.empty(), "missing fixture int8_layer.lwt");
+  ModelFile model;
+  const Status status = model.open(file.data(), file.size());
+  REQUIRE_MESSAGE(status.ok(), status.message);
+  CHECK(model.meta().quantization == 1);
+  const auto code = [](int o, int k) { return k == 0 ? 127 : (o * 27 + k) * 37 % 255 - 127; };
+  TensorView w, t;
+  REQUIRE(model.require("detector.test.conv.weight", DType::kI8, {5, 3, 3, 3}, &w, lwit::kLayoutInt8Rows4).ok());
+  REQUIRE(w.bytes == 5 * 28);  // K = 27, rows padded to 28
+  for (int o = 0; o < 5; ++o) {
+    for (int k = 0; k < 27; ++k) CHECK(w.i8()[o * 28 + k] == code(o, k));
+    CHECK(w.i8()[o * 28 + 27] == 0);
+  }
+  REQUIRE(model.require("detector.test.conv.weight.scale", DType::kF32, {5}, &t).ok());
+  for (int o = 0; o < 5; ++o) CHECK(std::fabs(t.f32()[o] / (0.01f * (o + 1)) - 1.0f) < 1e-6f);
+  TensorView mult, shift, sums, bias, zp;
+  REQUIRE(model.require("detector.test.conv.weight.multiplier", DType::kI32, {5}, &mult).ok());
+  REQUIRE(model.require("detector.test.conv.weight.shift", DType::kI32, {5}, &shift).ok());
+  REQUIRE(model.require("detector.test.conv.weight.row_sums", DType::kI32, {5}, &sums).ok());
+  REQUIRE(model.require("detector.test.conv.bias", DType::kI32, {5}, &bias).ok());
+  for (int o = 0; o < 5; ++o) {
+    // mult x 2^-shift = input scale x weight scale / output scale = 0.02 x 0.01 (o + 1) / 0.05.
+    const double real = std::ldexp(static_cast<double>(mult.i32()[o]), -shift.i32()[o]);
+    CHECK(std::fabs(real / (0.004 * (o + 1)) - 1.0) < 1e-6);
+    CHECK(mult.i32()[o] >= (1 << 30));
+    int sum = 0;
+    for (int k = 0; k < 27; ++k) sum += code(o, k);
+    CHECK(sums.i32()[o] == sum);
+  }
+  CHECK(bias.i32()[0] == 2500);  // 0.5 / (0.02 x 0.01)
+  CHECK(bias.i32()[4] == -2000);  // -2 / (0.02 x 0.05)
+  REQUIRE(model.require("detector.test.conv.input_zero_point", DType::kI32, {1}, &zp).ok());
+  CHECK(zp.i32()[0] == 3);
+  REQUIRE(model.require("detector.test.conv.output_scale", DType::kF32, {1}, &t).ok());
+  CHECK(t.f32()[0] == 0.05f);
+  REQUIRE(model.require("detector.test.conv.residual.input_zero_point", DType::kI32, {1}, &zp).ok());
+  CHECK(zp.i32()[0] == 7);
+  REQUIRE(model.require("detector.test.conv.residual.multiplier", DType::kI32, {5}, &mult).ok());
+  REQUIRE(model.require("detector.test.conv.residual.shift", DType::kI32, {5}, &shift).ok());
+  for (int o = 0; o < 5; ++o) {  // residual scale / (input scale x weight scale) = 0.1 / (0.0002 (o + 1))
+    const double real = std::ldexp(static_cast<double>(mult.i32()[o]), -shift.i32()[o]);
+    CHECK(std::fabs(real / (500.0 / (o + 1)) - 1.0) < 1e-6);
+  }
+}
