@@ -18,8 +18,13 @@ convs), its transformed weights (`<conv>.weight_wf4`, layout 2 of weights/FORMAT
 the runtime does not transform them on every call; they add about 84 MB (80.5 MiB) to the file.
 --no-winograd-weights leaves them out: a smaller file, on which the runtime transforms those
 weights per call (same results, bit for bit; ~17 ms more CPU per view, measured at 1 thread).
---quantize int8 (with --calibration) is reserved for the fixed-point runtime, a later
-issue: it is not implemented yet and is refused."""
+--quantize int8 --calibration EPISODE_DIR... writes the int8 detector (SPEC section 8;
+weights/FORMAT.md "Quantisation"): every conv of the backbone, FPN, RPN 3x3 and mask head,
+the mask deconvolution and box-head fc6/fc7 in s8 per output channel with u8 activations,
+their scales chosen by running the fp32 model over every view of every image frame of the
+episodes (--calibration-rule: percentile, the default, = 99.99th percentiles; max =
+observed extremes; mse = least squared quantisation error). The policy stays fp32 in this
+version. The int8 runtime is still to come: lwit-run refuses such a file."""
 
 
 class _Once(argparse.Action):
@@ -53,10 +58,12 @@ def parse_args(argv):
                    const=False, default=True,
                    help="leave out the pre-transformed Winograd weights (~84 MB smaller file; "
                         "the runtime then transforms them per call, same results)")
-    p.add_argument("--quantize", action="once", choices=["int8"],
-                   help="int8 weights and activations: NOT IMPLEMENTED YET (a later issue)")
+    p.add_argument("--quantize", action="once", metavar="int8",
+                   help="int8 detector (needs --calibration; see below)")
     p.add_argument("--calibration", action="once", nargs="+", metavar="EPISODE_DIR",
-                   help="episodes whose frames calibrate the int8 activation scales")
+                   help="episodes whose image frames calibrate the int8 activation scales")
+    p.add_argument("--calibration-rule", action="once", metavar="RULE",
+                   help="how activation ranges are chosen: percentile (default), max or mse")
     p.add_argument("-o", "--output", action="once", required=True, metavar="MODEL.lwt", help="the file to write")
     return p.parse_args(argv)
 
@@ -153,12 +160,26 @@ def _umask():
     return mask
 
 
-def convert(args, log):
-    if args.quantize:
-        raise ValueError("--quantize int8 is not implemented yet (int8 conversion is a later "
-                         "issue); convert without --quantize for the fp32 model")
-    if args.calibration:
+def check_quantize_args(args):
+    """The --quantize / --calibration / --calibration-rule combinations (one-line errors)."""
+    from .calibration_frames import RULES
+    if args.quantize is not None and args.quantize != "int8":
+        raise ValueError(f"--quantize {args.quantize!r}: unknown precision (the only one is int8)")
+    if args.quantize and not args.calibration:
+        raise ValueError("--quantize int8 needs --calibration EPISODE_DIR... (frames to choose the "
+                         "activation scales)")
+    if args.calibration and not args.quantize:
         raise ValueError("--calibration is only used with --quantize int8")
+    if args.calibration_rule is not None:
+        if not args.quantize:
+            raise ValueError("--calibration-rule is only used with --quantize int8")
+        if args.calibration_rule not in RULES:
+            raise ValueError(f"--calibration-rule {args.calibration_rule!r}: unknown (one of "
+                             f"{', '.join(RULES)})")
+
+
+def convert(args, log):
+    check_quantize_args(args)
 
     if not args.bn_eps >= 0.0:
         raise ValueError(f"--bn-eps {args.bn_eps}: must be >= 0")
@@ -174,14 +195,19 @@ def convert(args, log):
 
 
 def convert_into(args, output, log):
-    # Imported here, not at the top: torch takes seconds to import, and usage and -o errors
-    # come before that.
+    t0 = time.time()
+    views = None
+    if args.quantize:  # every calibration frame is read and checked before the long work
+        from .calibration_frames import calibration_views
+        views = calibration_views(args.calibration, log=log)
+
+    # Imported here, not at the top: torch takes seconds to import, and usage, -o and
+    # calibration frame errors come before that.
     from . import checkpoints, lwt_format
     from .detector import detector_layouts, detector_tensors, winograd_f4_tensors
     from .policy import policy_tensors, vocab_size
 
     # The policy first: it is the smaller file, and the vocabulary errors are found early.
-    t0 = time.time()
     pol_sd, pol_extras = checkpoints.load(args.policy)
     log(f"read {args.policy}: {len(pol_sd)} tensors"
         + (f", extra entries {sorted(pol_extras)}" if pol_extras else ""))
@@ -203,30 +229,52 @@ def convert_into(args, output, log):
     log(f"read {args.detector}: {len(det_sd)} tensors")
     log(f"detector: checking names and shapes, folding BatchNorm (eps {args.bn_eps:g})")
     tensors.update(detector_tensors(det_sd, bn_eps=args.bn_eps, log=log))
-    if args.winograd_weights:
+    layouts = detector_layouts(winograd_weights=args.winograd_weights and not args.quantize)
+    if args.quantize:
+        tensors, int8_layouts = quantize(tensors, views, args.calibration_rule or "percentile", log)
+        layouts = {k: v for k, v in layouts.items() if k not in int8_layouts}
+        layouts.update(int8_layouts)
+    elif args.winograd_weights:
         tensors.update(winograd_f4_tensors(tensors))
     tensors.update(lwt_format.metadata_tensors(vocab))
 
-    meta = lwt_format.default_meta(len(vocab), bn_eps=args.bn_eps, contents=3)
+    meta = lwt_format.default_meta(len(vocab), bn_eps=args.bn_eps, contents=3,
+                                   quantization=1 if args.quantize else 0)
     step = max(1, len(tensors) // 10)
 
     def progress(i, n, name):
         if i % step == 0 or i == n:
             log(f"  wrote {i}/{n} tensors")
-    layouts = detector_layouts(winograd_weights=args.winograd_weights)
     panels = sum(v == lwt_format.LAYOUT_FC_PANELS for v in layouts.values())
     winograd = sum(v == lwt_format.LAYOUT_WINOGRAD_F4 for v in layouts.values())
+    int8 = sum(v == lwt_format.LAYOUT_INT8_ROWS4 for v in layouts.values())
     log(f"writing {args.output}: {len(tensors)} tensors, {panels} FC weights as "
         f"layout {lwt_format.LAYOUT_FC_PANELS} (32-row panels for the packed GEMM), "
         + (f"{winograd} Winograd F(4,3) companions as layout {lwt_format.LAYOUT_WINOGRAD_F4}"
-           if winograd else "no Winograd companions (--no-winograd-weights)"))
+           if winograd else "no Winograd companions" + ("" if args.quantize else " (--no-winograd-weights)"))
+        + (f", {int8} int8 weights as layout {lwt_format.LAYOUT_INT8_ROWS4}" if int8 else ""))
     try:
         nbytes = lwt_format.write_lwt(output.temp, meta, tensors, layouts=layouts, progress=progress)
     except OSError as e:
         raise ValueError(f"cannot write {args.output}: {e.strerror}")
     output.commit()
     log(f"wrote {args.output}: {nbytes} bytes ({nbytes / 2**20:.1f} MiB), {len(tensors)} tensors, "
-        f"V={len(vocab)}, bn_eps={args.bn_eps:g}, fp32, in {time.time() - t0:.1f} s")
+        f"V={len(vocab)}, bn_eps={args.bn_eps:g}, "
+        f"{'int8 detector (' + (args.calibration_rule or 'percentile') + ' calibration)' if args.quantize else 'fp32'}, "
+        f"in {time.time() - t0:.1f} s")
+
+
+def quantize(tensors, views, rule, log):
+    """The int8 detector's tensors (quantize_detector) from the fp32 ones, the activation
+    scales calibrated on `views` by `rule`; and {name: layout} of the int8 weights."""
+    from . import calibration, quantize_detector as qd
+    log(f"calibration: running the fp32 detector over {len(views)} views")
+    stats = qd.collect_stats(calibration.folded_model(tensors), views, log=log)
+    acts = qd.activations(stats, rule)
+    log(f"calibration: {len(acts)} activation tensors, ranges by the {rule} rule")
+    out, layouts = qd.quantized_tensors(tensors, acts)
+    log(f"int8: {len(layouts)} layers quantised (s8 weights per output channel, u8 activations)")
+    return out, layouts
 
 
 class _Terminated(Exception):

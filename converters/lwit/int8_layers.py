@@ -103,10 +103,10 @@ def layer_tensors(layer, w, b, act_in, act_out, residual=None):
         try:
             rmult, rshift = int8_scheme.quantize_multiplier(r)
         except ValueError as e:
-            raise ValueError(f"{layer}.residual: {e}")
-        out.update(activation_tensors(f"{layer}.residual.input", residual))
-        out[f"{layer}.residual.multiplier"] = rmult
-        out[f"{layer}.residual.shift"] = rshift
+            raise ValueError(f"{layer}.res: {e}")
+        out.update(activation_tensors(f"{layer}.res.input", residual))
+        out[f"{layer}.res.multiplier"] = rmult
+        out[f"{layer}.res.shift"] = rshift
     return out, {x: lwt_format.LAYOUT_INT8_ROWS4}
 
 

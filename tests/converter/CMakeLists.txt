@@ -15,6 +15,14 @@ set_tests_properties(fixtures_model PROPERTIES
   FIXTURES_SETUP model_ref FIXTURES_REQUIRED detector_ref LABELS "python;fixtures"
   ENVIRONMENT "${LWIT_PY_ENV}" TIMEOUT 600)
 
+# model_int8_ref: ${LWIT_FIXTURES_DIR}/model_int8/{calibration/, model.lwt}, the model
+# fixture's checkpoints through lwit-convert --quantize int8, calibrated on one frame.
+add_test(NAME fixtures_model_int8
+  COMMAND ${LWIT_PYTHON} -m lwit.fixtures.model_int8 ${LWIT_FIXTURES_DIR}/model ${LWIT_FIXTURES_DIR}/model_int8)
+set_tests_properties(fixtures_model_int8 PROPERTIES
+  FIXTURES_SETUP model_int8_ref FIXTURES_REQUIRED model_ref LABELS "python;fixtures"
+  ENVIRONMENT "${LWIT_PY_ENV}" TIMEOUT 600)
+
 # Converter checks (unittest scripts).
 lwit_add_pytest(converter_bn_fold ${CMAKE_CURRENT_SOURCE_DIR}/test_bn_fold.py)
 lwit_add_pytest(converter_layouts ${CMAKE_CURRENT_SOURCE_DIR}/test_lwt_layouts.py)
@@ -28,3 +36,5 @@ lwit_add_pytest(converter_cli ${CMAKE_CURRENT_SOURCE_DIR}/test_convert_cli.py)
 set_tests_properties(converter_cli PROPERTIES FIXTURES_REQUIRED model_ref)
 lwit_add_pytest(detector_fixture_conditioning ${CMAKE_CURRENT_SOURCE_DIR}/test_detector_fixture_conditioning.py)
 set_tests_properties(detector_fixture_conditioning PROPERTIES FIXTURES_REQUIRED detector_ref)
+lwit_add_pytest(converter_int8 ${CMAKE_CURRENT_SOURCE_DIR}/test_convert_int8.py)
+set_tests_properties(converter_int8 PROPERTIES FIXTURES_REQUIRED "model_ref;model_int8_ref")

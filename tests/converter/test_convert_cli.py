@@ -246,16 +246,12 @@ class CliTest(unittest.TestCase):
     def tensors_of_fixture(self):
         return lwt_format.read_lwt(FIX / "model.lwt", unpack=False)[1]
 
-    def test_quantize_not_implemented(self):
+    def test_help(self):
         r = run("--help")
         self.assertEqual(r.returncode, 0)
-        self.assertIn("not implemented yet", " ".join(r.stdout.split()))
         self.assertIn("--no-winograd-weights", r.stdout)
         self.assertIn("about 84 MB", " ".join(r.stdout.split()))
-        out = self.dir / "q.lwt"
-        r = run("--detector", FIX / "detector.pth", "--policy", FIX / "policy.pth",
-                "--vocab", FIX / "vocab.txt", "--quantize", "int8", "--calibration", "ep", "-o", out)
-        self.refused(r, "--quantize int8 is not implemented yet", out)
+        self.assertIn("--calibration-rule", r.stdout)  # --quantize int8: test_convert_int8.py
 
     def test_missing_vocab(self):
         out = self.dir / "nv.lwt"

@@ -44,16 +44,16 @@ class LayerTensorsTest(unittest.TestCase):
         self.assertEqual(t["test.conv.input_scale"].tolist(), [np.float32(0.02)])
         self.assertEqual(t["test.conv.input_zero_point"].tolist(), [3])
         self.assertEqual(t["test.conv.output_zero_point"].dtype, np.int32)
-        self.assertNotIn("test.conv.residual.multiplier", t)
+        self.assertNotIn("test.conv.res.multiplier", t)
 
     def test_residual(self):
         w, b = conv_layer()
         a_in, a_out, a_r = il.Activation(0.02, 0), il.Activation(0.05, 100), il.Activation(0.07, 128)
         t, _ = il.layer_tensors("test.conv", w, b, a_in, a_out, residual=a_r)
         r = np.float64(a_r.scale) / (np.float64(a_in.scale) * t["test.conv.weight.scale"].astype(np.float64))
-        m, sh = t["test.conv.residual.multiplier"], t["test.conv.residual.shift"]
+        m, sh = t["test.conv.res.multiplier"], t["test.conv.res.shift"]
         self.assertTrue(np.all(np.abs(m * 2.0 ** -sh.astype(np.float64) / r - 1) < 2.0 ** -30))
-        self.assertEqual(t["test.conv.residual.input_zero_point"].tolist(), [128])
+        self.assertEqual(t["test.conv.res.input_zero_point"].tolist(), [128])
         # The residual term is x rescaled to the accumulator's unit, rounded.
         x = np.arange(256, dtype=np.uint8)
         term = int8_scheme.residual_term(x[None, :], 128, m[:, None], sh[:, None])

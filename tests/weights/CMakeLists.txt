@@ -13,3 +13,7 @@ lwit_add_doctest(test_model_file_alloc SOURCES test_model_file_alloc.cpp
 # The full converted model (setup test fixtures_model of tests/converter, fixture model_ref).
 lwit_add_doctest(test_model_file_full SOURCES test_model_file_full.cpp
   LABELS unit memory FIXTURES model_ref)
+
+# The int8 model (setup test fixtures_model_int8 of tests/converter, fixture model_int8_ref).
+lwit_add_doctest(test_model_file_int8 SOURCES test_model_file_int8.cpp
+  LABELS unit FIXTURES model_int8_ref)

@@ -333,10 +333,10 @@ TEST_CASE("an int8 layer written by the converter's int8 writer reads in place")
   CHECK(zp.i32()[0] == 3);
   REQUIRE(model.require("detector.test.conv.output_scale", DType::kF32, {1}, &t).ok());
   CHECK(t.f32()[0] == 0.05f);
-  REQUIRE(model.require("detector.test.conv.residual.input_zero_point", DType::kI32, {1}, &zp).ok());
+  REQUIRE(model.require("detector.test.conv.res.input_zero_point", DType::kI32, {1}, &zp).ok());
   CHECK(zp.i32()[0] == 7);
-  REQUIRE(model.require("detector.test.conv.residual.multiplier", DType::kI32, {5}, &mult).ok());
-  REQUIRE(model.require("detector.test.conv.residual.shift", DType::kI32, {5}, &shift).ok());
+  REQUIRE(model.require("detector.test.conv.res.multiplier", DType::kI32, {5}, &mult).ok());
+  REQUIRE(model.require("detector.test.conv.res.shift", DType::kI32, {5}, &shift).ok());
   for (int o = 0; o < 5; ++o) {  // residual scale / (input scale x weight scale) = 0.1 / (0.0002 (o + 1))
     const double real = std::ldexp(static_cast<double>(mult.i32()[o]), -shift.i32()[o]);
     CHECK(std::fabs(real / (500.0 / (o + 1)) - 1.0) < 1e-6);
