@@ -23,6 +23,13 @@ set_tests_properties(fixtures_model_int8 PROPERTIES
   FIXTURES_SETUP model_int8_ref FIXTURES_REQUIRED model_ref LABELS "python;fixtures"
   ENVIRONMENT "${LWIT_PY_ENV}" TIMEOUT 600)
 
+# trained_detector_ref: ${LWIT_FIXTURES_DIR}/trained_detector/{detector.pth, test/, check.json},
+# the trained-like detector of issue 14 (the int8 agreement is measured on it).
+add_test(NAME fixtures_trained_detector
+  COMMAND ${LWIT_PYTHON} -m lwit.fixtures.trained_detector ${LWIT_FIXTURES_DIR}/trained_detector)
+set_tests_properties(fixtures_trained_detector PROPERTIES
+  FIXTURES_SETUP trained_detector_ref LABELS "python;fixtures" ENVIRONMENT "${LWIT_PY_ENV}" TIMEOUT 1500)
+
 # Converter checks (unittest scripts).
 lwit_add_pytest(converter_bn_fold ${CMAKE_CURRENT_SOURCE_DIR}/test_bn_fold.py)
 lwit_add_pytest(converter_layouts ${CMAKE_CURRENT_SOURCE_DIR}/test_lwt_layouts.py)
@@ -38,3 +45,5 @@ lwit_add_pytest(detector_fixture_conditioning ${CMAKE_CURRENT_SOURCE_DIR}/test_d
 set_tests_properties(detector_fixture_conditioning PROPERTIES FIXTURES_REQUIRED detector_ref)
 lwit_add_pytest(converter_int8 ${CMAKE_CURRENT_SOURCE_DIR}/test_convert_int8.py)
 set_tests_properties(converter_int8 PROPERTIES FIXTURES_REQUIRED "model_ref;model_int8_ref")
+lwit_add_pytest(detector_trained_fixture ${CMAKE_CURRENT_SOURCE_DIR}/test_trained_detector_fixture.py)
+set_tests_properties(detector_trained_fixture PROPERTIES FIXTURES_REQUIRED trained_detector_ref)
