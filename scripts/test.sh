@@ -3,9 +3,11 @@
 #   scripts/test.sh             Release build in build/
 #   scripts/test.sh --sanitize  ASan+UBSan build in build-asan/: the C++ tests, then lwit-run
 #                               itself end to end (its error, hostile-input and BYO pipeline
-#                               checks, Python-driven). The other torch reference checks are
-#                               skipped there, they run in the plain build; reuses build/fixtures
-#                               when the plain run made it.
+#                               checks, Python-driven). Left out there, run in the plain build:
+#                               the Python checks, the torchvision parity tests (label parity)
+#                               and the tests that take over ~5 minutes under the sanitizers
+#                               (label slow: whole-suite detector passes, workspace sweeps);
+#                               reuses build/fixtures when the plain run made it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh

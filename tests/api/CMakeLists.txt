@@ -1,7 +1,7 @@
 # The integrator API: lwit::Agent's names, MappedModel, unknown words, timings and
 # detect() (C++), and the C API from a C99 program (fixture model_ref: tests/converter).
 lwit_add_doctest(test_agent_api SOURCES test_agent_api.cpp LIBS lwit_io lwit_threads
-  LABELS "agent;api" FIXTURES model_ref)
+  LABELS "agent;api;slow" FIXTURES model_ref)
 
 # The C API from C: a C99 program compiled by the C compiler with warnings as errors.
 enable_language(C)

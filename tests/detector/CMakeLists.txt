@@ -9,20 +9,20 @@ lwit_add_doctest(test_heads_torch_ops SOURCES test_heads_torch_ops.cpp LIBS lwit
                  FIXTURES heads_ops_ref)
 lwit_add_doctest(test_backbone_torchvision SOURCES test_backbone_torchvision.cpp LABELS parity
   FIXTURES "detector_ref;model_ref;policy_ref" LIBS lwit_io lwit_threads)
-lwit_add_doctest(test_heads_stages SOURCES test_heads_stages.cpp LIBS lwit_io LABELS detector
+lwit_add_doctest(test_heads_stages SOURCES test_heads_stages.cpp LIBS lwit_io LABELS "detector;parity"
                  FIXTURES "detector_ref;model_ref")
-lwit_add_doctest(test_detector_full SOURCES test_detector_full.cpp LIBS lwit_io lwit_threads LABELS detector
+lwit_add_doctest(test_detector_full SOURCES test_detector_full.cpp LIBS lwit_io lwit_threads LABELS "detector;parity"
                  FIXTURES "detector_ref;model_ref")
 # h5: the batched mask head (all_masks) and its batched conv vs the naive one; all_masks
 # after detect() on every view vs torchvision (parity: not in the sanitizer run).
-lwit_add_doctest(test_mask_batch SOURCES test_mask_batch.cpp LIBS lwit_io lwit_threads LABELS detector
+lwit_add_doctest(test_mask_batch SOURCES test_mask_batch.cpp LIBS lwit_io lwit_threads LABELS "detector;slow"
                  FIXTURES "detector_ref;model_ref")
 lwit_add_doctest(test_mask_batch_views SOURCES test_mask_batch_views.cpp LIBS lwit_io lwit_threads
                  LABELS "detector;parity" FIXTURES "detector_ref;model_ref")
 # h9 (issue 6): the model file's Winograd F(4,3) weights (layout 2) vs the C++ transform, bit
 # for bit, and the detector without them (per-call transform) bit-identical.
 lwit_add_doctest(test_winograd_weights SOURCES test_winograd_weights.cpp LIBS lwit_io lwit_threads
-                 LABELS detector FIXTURES "detector_ref;model_ref")
+                 LABELS "detector;slow" FIXTURES "detector_ref;model_ref")
 # The detector's memory plan: every stage's arena high water equals its plan constant.
-lwit_add_doctest(test_detector_plan SOURCES test_detector_plan.cpp LIBS lwit_io lwit_threads LABELS detector
+lwit_add_doctest(test_detector_plan SOURCES test_detector_plan.cpp LIBS lwit_io lwit_threads LABELS "detector;slow"
                  FIXTURES "detector_ref;model_ref")

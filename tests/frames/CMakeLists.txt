@@ -8,4 +8,4 @@ lwit_add_pytest(test_convert_frame_torch ${CMAKE_CURRENT_SOURCE_DIR}/check_conve
   $<TARGET_FILE:frame_convert_cli> ${CMAKE_CURRENT_BINARY_DIR}/work)
 
 lwit_add_doctest(test_agent_frame_formats SOURCES test_agent_frame_formats.cpp LIBS lwit_io lwit_threads
-  LABELS "agent;frames" FIXTURES model_ref)
+  LABELS "agent;frames;slow" FIXTURES model_ref)

@@ -14,4 +14,4 @@ lwit_add_doctest(test_policy_language SOURCES test_policy_language.cpp policy_fi
 lwit_add_doctest(test_policy_episode SOURCES test_policy_episode.cpp policy_fixture.cpp
   LABELS parity FIXTURES policy_ref LIBS lwit_io lwit_threads)
 lwit_add_doctest(test_policy_state SOURCES test_policy_state.cpp policy_fixture.cpp
-  LABELS policy FIXTURES policy_ref LIBS lwit_io lwit_threads)
+  LABELS "policy;slow" FIXTURES policy_ref LIBS lwit_io lwit_threads)
