@@ -6,8 +6,10 @@
 #   scripts/fuzz.sh [SECONDS_PER_TARGET] [TARGET...]
 # Fixtures: build/fixtures when scripts/test.sh made it, else only what the targets need is
 # generated into build-fuzz/fixtures. Corpora grow in build-fuzz/corpus/ from run to run.
+# Installs clang and libFuzzer first when they are missing (scripts/setup.sh --fuzz).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+scripts/setup.sh --fuzz
 seconds=${1:-60}
 shift || true
 targets=("$@")

@@ -6,6 +6,8 @@
 #   scripts/setup.sh --cross  also the aarch64 cross toolchain and qemu-user
 #                             (scripts/test-aarch64.sh; doctest is header-only and
 #                             architecture-independent, so the host's serves the cross build)
+#   scripts/setup.sh --fuzz   also clang and libFuzzer (scripts/fuzz.sh; Debian 12's clang is 14)
+# The flags combine (--cross --fuzz).
 set -euo pipefail
 
 PACKAGES=(
@@ -17,9 +19,13 @@ PACKAGES=(
   # Without it Debian's torch falls back to the reference BLAS and runs ~12x slower.
   libopenblas0-pthread
 )
-if [ "${1:-}" = "--cross" ]; then
-  PACKAGES+=(g++-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user)
-fi
+for flag in "$@"; do
+  case "$flag" in
+    --cross) PACKAGES+=(g++-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user) ;;
+    --fuzz) PACKAGES+=(clang libfuzzer-14-dev) ;;
+    *) echo "setup: unknown flag $flag (expected --cross or --fuzz)" >&2; exit 2 ;;
+  esac
+done
 
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -71,8 +71,8 @@ const char* channels_name(int channels) {
 
 // False when a JPEG's DHT segment declares more than 256 Huffman codes in one table.
 // Debian's stb_image (git 2022-09-08) then writes past its 257-entry size list (found by
-// fuzz/fuzz_image.cpp), before SOF as well as between scans, so every marker segment of the
-// file is walked the way stb_image finds them.
+// fuzz/fuzz_image.cpp), before SOF (in stbi_info already) as well as between scans, so every
+// marker segment of the file is walked the way stb_image finds them.
 bool jpeg_huffman_tables_fit(const std::vector<uint8_t>& d) {
   std::size_t i = 0;
   const std::size_t n = d.size();
@@ -121,6 +121,12 @@ bool decode_rgb_image(const std::vector<uint8_t>& data, const std::string& path,
     *error = path + ": not a readable image (not a PNG or JPEG file)";
     return false;
   }
+  // Before stb_image reads anything: its header scan (stbi_info) already builds the Huffman
+  // tables that come before SOF.
+  if (!png && !jpeg_huffman_tables_fit(data)) {
+    *error = path + ": not a readable image (a JPEG Huffman table has more than 256 codes)";
+    return false;
+  }
   // The header first: the size and channels are checked before anything is decoded.
   const int bytes = static_cast<int>(data.size());
   int w = 0, h = 0, channels = 0;
@@ -141,10 +147,6 @@ bool decode_rgb_image(const std::vector<uint8_t>& data, const std::string& path,
   std::string why;
   if (png && !check_png_bounds(data, w, h, &why)) {
     *error = path + ": " + why;
-    return false;
-  }
-  if (!png && !jpeg_huffman_tables_fit(data)) {
-    *error = path + ": not a readable image (a JPEG Huffman table has more than 256 codes)";
     return false;
   }
   int dw = 0, dh = 0, dc = 0;

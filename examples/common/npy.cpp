@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "file_util.h"
+#include "text.h"
 
 namespace lwit_io {
 namespace {
@@ -52,7 +53,7 @@ class HeaderParser {
         if (!parse_shape(shape, why)) return false;
         have_shape = true;
       } else {
-        *why = "unknown header key '" + key + "'";
+        *why = "unknown header key " + quoted(key);
         return false;
       }
       skip_space();
@@ -237,15 +238,16 @@ bool parse_npy(const uint8_t* data, std::size_t size, const std::string& name, N
   if (!HeaderParser(header).parse(&descr, &fortran, &shape, &why)) return fail("bad header: " + why);
   NpyDType dtype;
   if (!dtype_from_descr(descr, &dtype)) {
-    return fail("unsupported dtype '" + descr +
-                "' (expected little-endian float32 <f4, int64 <i8, int32 <i4 or uint8 |u1)");
+    return fail("unsupported dtype " + quoted(descr) +
+                " (expected little-endian float32 <f4, int64 <i8, int32 <i4 or uint8 |u1)");
   }
   if (fortran) return fail("Fortran-order arrays are not supported (save in C order)");
 
   const std::size_t item = npy_dtype_size(dtype);
+  // numel x item must fit in int64 at every prefix of the shape (numel() multiplies in order).
   uint64_t numel = 1;
   for (int64_t d : shape) {
-    if (d != 0 && numel > std::numeric_limits<uint64_t>::max() / item / static_cast<uint64_t>(d)) {
+    if (d != 0 && numel > std::numeric_limits<int64_t>::max() / item / static_cast<uint64_t>(d)) {
       return fail("shape is too large");
     }
     numel *= static_cast<uint64_t>(d);

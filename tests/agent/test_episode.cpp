@@ -159,6 +159,10 @@ TEST_CASE("images: other formats are refused by signature, the size before decod
   const std::string dht = LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_image/jpeg_dht_over_256_codes.jpg";
   CHECK_FALSE(lwit_io::load_frame_image(dht, &back, &error));
   CHECK(error == dht + ": not a readable image (a JPEG Huffman table has more than 256 codes)");
+  // The same before SOF, where stb_image's header scan (stbi_info) already builds the table.
+  const std::string early = LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_image/jpeg_dht_over_256_codes_before_sof.jpg";
+  CHECK_FALSE(lwit_io::load_frame_image(early, &back, &error));
+  CHECK(error == early + ": not a readable image (a JPEG Huffman table has more than 256 codes)");
 
   // An unknown critical PNG chunk, whose type bytes stb_image's reason would quote: the
   // chunk walk (check_png_bounds) refuses the file first, in one printable line.

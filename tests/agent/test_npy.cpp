@@ -133,6 +133,19 @@ TEST_CASE("bad files are refused with a reason") {
             .find("bad header") != std::string::npos);
   CHECK(read_error(write_raw("v9.npy", dict, p16, 9)).find("version 9") != std::string::npos);
 
+  // What the header says is echoed escaped, on one line (read_error checks the line).
+  CHECK(read_error(write_raw("key.npy", "{'descr': '<f4', 'sh\x01\nape': (2,), }", p16))
+            .find("unknown header key 'sh\\x01\\nape'") != std::string::npos);
+  CHECK(read_error(write_raw("descr.npy", "{'descr': '<f\r4', 'fortran_order': False, 'shape': (2,), }", p16))
+            .find("unsupported dtype '<f\\r4'") != std::string::npos);
+  const std::string fuzzed = LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_npy/newline_in_unknown_header_key.npy";
+  lwit_io::NpyArray fuzzed_array;
+  CHECK_FALSE(lwit_io::read_npy(fuzzed, &fuzzed_array, &error));
+  CHECK(error.find('\n') == std::string::npos);
+  // An empty array whose other dimensions multiply past int64 (numel() would overflow).
+  CHECK(read_error(write_raw("huge0.npy", "{'descr': '|u1', 'fortran_order': False, 'shape': (4294967296, 2147483649, 0), }", {}))
+            .find("shape is too large") != std::string::npos);
+
   // Header length pointing past the end of the file.
   p = temp_path("hlen.npy");
   const uint8_t short_header[12] = {0x93, 'N', 'U', 'M', 'P', 'Y', 1, 0, 0xff, 0x7f, '{', '}'};
