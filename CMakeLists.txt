@@ -60,7 +60,9 @@ if(LWIT_BUILD_FUZZ)
     message(FATAL_ERROR "LWIT_BUILD_FUZZ needs clang (libFuzzer): configure with "
       "CC=clang CXX=clang++ (scripts/fuzz.sh does)")
   endif()
+  # The kernels (runtime/kernels/) get no coverage instrumentation (fuzz/coverage_ignorelist.txt).
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined,float-cast-overflow
+    -fsanitize-coverage-ignorelist=${PROJECT_SOURCE_DIR}/fuzz/coverage_ignorelist.txt
     -fno-sanitize=vptr -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
