@@ -75,7 +75,7 @@ add_subdirectory(runtime)
 # the tests; not installed, not part of the embedding API) and, with LWIT_BUILD_EXAMPLES,
 # lwit-run. lwit_io needs libstb for the target: a cross build without one
 # (scripts/test-aarch64.sh) turns it off, and the tests that use it are left out.
-if(LWIT_BUILD_TESTS OR LWIT_BUILD_EXAMPLES OR LWIT_BUILD_BENCH)
+if(LWIT_BUILD_TESTS OR LWIT_BUILD_EXAMPLES OR LWIT_BUILD_BENCH OR LWIT_BUILD_FUZZ)
   set(LWIT_IO_DEFAULT ON)
 else()
   set(LWIT_IO_DEFAULT OFF)

@@ -4,6 +4,9 @@
 # scripts/fuzz.sh configures build-fuzz/, makes the seed corpora (make_seeds.py) and runs them.
 set(LWIT_FUZZ_FIXTURES_DIR ${PROJECT_SOURCE_DIR}/build/fixtures CACHE PATH
   "Fixtures the fuzz targets read at start-up (the policy weight file); env LWIT_FIXTURES_DIR overrides")
+if(NOT TARGET lwit_io)
+  message(FATAL_ERROR "the fuzz targets need lwit_io: configure with -DLWIT_BUILD_IO=ON (needs libstb)")
+endif()
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(STB REQUIRED stb)
 

@@ -3,7 +3,7 @@
 # build-fuzz/ and runs each one for SECONDS_PER_TARGET seconds (default 60), after replaying
 # fuzz/regressions/<target>/. Exits non-zero on any finding: the input is kept in
 # build-fuzz/findings/, the log in build-fuzz/logs/.
-#   scripts/fuzz.sh [SECONDS_PER_TARGET] [TARGET...]
+#   scripts/fuzz.sh [SECONDS_PER_TARGET] [TARGET...]   (build dir: $LWIT_FUZZ_BUILD_DIR or build-fuzz)
 # Fixtures: build/fixtures when scripts/test.sh made it, else only what the targets need is
 # generated into build-fuzz/fixtures. Corpora grow in build-fuzz/corpus/ from run to run.
 # Installs clang and libFuzzer first when they are missing (scripts/setup.sh --fuzz).
@@ -15,7 +15,7 @@ shift || true
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(fuzz_model_file fuzz_json fuzz_npy fuzz_image fuzz_episode
                                       fuzz_begin_episode fuzz_step_detections)
-build=$PWD/build-fuzz
+build=$(realpath -m "${LWIT_FUZZ_BUILD_DIR:-build-fuzz}")
 py=/usr/bin/python3
 
 fixtures=$PWD/build/fixtures
@@ -27,7 +27,7 @@ if [ ! -f "$fixtures/weights/small.lwt" ] || [ ! -f "$fixtures/policy/policy.lwt
     PYTHONPATH=converters $py -m lwit.fixtures_policy "$fixtures/policy"
 fi
 
-CC=clang CXX=clang++ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLWIT_BUILD_FUZZ=ON \
+CC=clang CXX=clang++ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLWIT_BUILD_FUZZ=ON -DLWIT_BUILD_IO=ON \
   -DLWIT_BUILD_TESTS=OFF -DLWIT_BUILD_BENCH=OFF -DLWIT_BUILD_EXAMPLES=OFF \
   -DLWIT_FUZZ_FIXTURES_DIR="$fixtures" >/dev/null
 cmake --build "$build" -j "$(nproc)" --target "${targets[@]}"
