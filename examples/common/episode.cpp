@@ -30,13 +30,18 @@ bool file_exists(const std::string& path) {
   return stat(path.c_str(), &st) == 0;
 }
 
-// SPEC section 6: paths are relative to the episode directory. Refuses an empty, absolute
-// or NUL-holding path and any ".." component (which could leave the directory).
+// SPEC section 6: paths are relative to the episode directory. Refuses an empty or absolute
+// path, any ".." component (which could leave the directory) and control characters (a
+// newline in a path would break every message that names the file; the JSON reader already
+// refuses NUL).
 bool check_relative_path(std::string_view path, const std::string& what, const std::string& file,
                          std::string* error) {
   const char* why = nullptr;
   if (path.empty()) why = "is an empty path";
   else if (path[0] == '/') why = "is an absolute path (paths are relative to the episode directory)";
+  for (const char c : path) {
+    if (!why && (static_cast<unsigned char>(c) < 0x20 || c == 0x7F)) why = "holds a control character";
+  }
   std::size_t start = 0;
   while (!why && start <= path.size()) {
     const std::size_t end = std::min(path.find('/', start), path.size());

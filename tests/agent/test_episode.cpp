@@ -261,6 +261,22 @@ TEST_CASE("episode directory errors") {
     write_text(ej, episode_json("{\"detections\": {\"centre\": \"d\"}}"));
     CHECK(episode_error(dir).find("frames[0].detections: unknown view name 'centre'") != std::string::npos);
   }
+  SUBCASE("a path with a control character is refused (it would break the message line)") {
+    std::string f = image_frame();
+    const std::string center = "\"center\": \"center.png\"";
+    f.replace(f.find(center), center.size(), "\"center\": \"cen\\nter.png\"");
+    write_text(ej, episode_json(f));
+    CHECK(episode_error(dir) == ej + ": frames[0].center 'cen\\nter.png' holds a control character");
+    write_text(ej, episode_json("{\"detections\": {\"center\": \"d\\u007f\"}}"));
+    CHECK(episode_error(dir) == ej + ": frames[0].detections.center 'd\\x7f' holds a control character");
+    // fuzz_episode's input: a newline in a detections prefix.
+    std::vector<uint8_t> fuzzed;
+    std::string error;
+    REQUIRE(lwit_io::read_file(LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_episode/newline_in_detections_prefix.json",
+                               &fuzzed, &error));
+    REQUIRE(lwit_io::write_file(ej, fuzzed.data(), fuzzed.size(), &error));
+    CHECK(episode_error(dir) == ej + ": frames[0].detections.center 'sparse_f000_c\\nter' holds a control character");
+  }
   SUBCASE("missing, unreadable and wrong-size images") {
     write_text(ej, episode_json(image_frame() + ", " + image_frame()));
     std::remove((dir / "left.png").c_str());
