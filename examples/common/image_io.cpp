@@ -90,9 +90,11 @@ bool jpeg_huffman_tables_fit(const std::vector<uint8_t>& d) {
       if (left > 0) i += std::size_t(left);
       continue;
     }
-    while (left > 0 && i + 17 <= n) {  // one table: class/id, 16 counts, their values
+    // One table: class/id, 16 counts, their values. stb_image reads bytes past the end of
+    // the file as 0, so a table cut short by the end still counts what is there.
+    while (left > 0 && i < n) {
       int codes = 0;
-      for (int k = 1; k <= 16; ++k) codes += d[i + k];
+      for (int k = 1; k <= 16 && i + k < n; ++k) codes += d[i + k];
       if (codes > 256) return false;
       i += 17 + std::size_t(codes);
       left -= 17 + codes;

@@ -163,6 +163,10 @@ TEST_CASE("images: other formats are refused by signature, the size before decod
   const std::string early = LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_image/jpeg_dht_over_256_codes_before_sof.jpg";
   CHECK_FALSE(lwit_io::load_frame_image(early, &back, &error));
   CHECK(error == early + ": not a readable image (a JPEG Huffman table has more than 256 codes)");
+  // And in a table that the end of the file cuts short (stb_image reads the rest as 0).
+  const std::string cut = LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_image/jpeg_dht_over_256_codes_at_end.jpg";
+  CHECK_FALSE(lwit_io::load_frame_image(cut, &back, &error));
+  CHECK(error == cut + ": not a readable image (a JPEG Huffman table has more than 256 codes)");
 
   // An unknown critical PNG chunk, whose type bytes stb_image's reason would quote: the
   // chunk walk (check_png_bounds) refuses the file first, in one printable line.
