@@ -60,7 +60,9 @@ if(LWIT_BUILD_FUZZ)
     message(FATAL_ERROR "LWIT_BUILD_FUZZ needs clang (libFuzzer): configure with "
       "CC=clang CXX=clang++ (scripts/fuzz.sh does)")
   endif()
+  # The kernels (runtime/kernels/) get no coverage instrumentation (fuzz/coverage_ignorelist.txt).
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined,float-cast-overflow
+    -fsanitize-coverage-ignorelist=${PROJECT_SOURCE_DIR}/fuzz/coverage_ignorelist.txt
     -fno-sanitize=vptr -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
@@ -73,7 +75,7 @@ add_subdirectory(runtime)
 # the tests; not installed, not part of the embedding API) and, with LWIT_BUILD_EXAMPLES,
 # lwit-run. lwit_io needs libstb for the target: a cross build without one
 # (scripts/test-aarch64.sh) turns it off, and the tests that use it are left out.
-if(LWIT_BUILD_TESTS OR LWIT_BUILD_EXAMPLES OR LWIT_BUILD_BENCH)
+if(LWIT_BUILD_TESTS OR LWIT_BUILD_EXAMPLES OR LWIT_BUILD_BENCH OR LWIT_BUILD_FUZZ)
   set(LWIT_IO_DEFAULT ON)
 else()
   set(LWIT_IO_DEFAULT OFF)

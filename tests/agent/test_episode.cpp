@@ -159,6 +159,14 @@ TEST_CASE("images: other formats are refused by signature, the size before decod
   const std::string dht = LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_image/jpeg_dht_over_256_codes.jpg";
   CHECK_FALSE(lwit_io::load_frame_image(dht, &back, &error));
   CHECK(error == dht + ": not a readable image (a JPEG Huffman table has more than 256 codes)");
+  // The same before SOF, where stb_image's header scan (stbi_info) already builds the table.
+  const std::string early = LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_image/jpeg_dht_over_256_codes_before_sof.jpg";
+  CHECK_FALSE(lwit_io::load_frame_image(early, &back, &error));
+  CHECK(error == early + ": not a readable image (a JPEG Huffman table has more than 256 codes)");
+  // And in a table that the end of the file cuts short (stb_image reads the rest as 0).
+  const std::string cut = LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_image/jpeg_dht_over_256_codes_at_end.jpg";
+  CHECK_FALSE(lwit_io::load_frame_image(cut, &back, &error));
+  CHECK(error == cut + ": not a readable image (a JPEG Huffman table has more than 256 codes)");
 
   // An unknown critical PNG chunk, whose type bytes stb_image's reason would quote: the
   // chunk walk (check_png_bounds) refuses the file first, in one printable line.
@@ -256,6 +264,22 @@ TEST_CASE("episode directory errors") {
     CHECK(episode_error(dir) == ej + ": frames[0] lacks the view 'right'");
     write_text(ej, episode_json("{\"detections\": {\"centre\": \"d\"}}"));
     CHECK(episode_error(dir).find("frames[0].detections: unknown view name 'centre'") != std::string::npos);
+  }
+  SUBCASE("a path with a control character is refused (it would break the message line)") {
+    std::string f = image_frame();
+    const std::string center = "\"center\": \"center.png\"";
+    f.replace(f.find(center), center.size(), "\"center\": \"cen\\nter.png\"");
+    write_text(ej, episode_json(f));
+    CHECK(episode_error(dir) == ej + ": frames[0].center 'cen\\nter.png' holds a control character");
+    write_text(ej, episode_json("{\"detections\": {\"center\": \"d\\u007f\"}}"));
+    CHECK(episode_error(dir) == ej + ": frames[0].detections.center 'd\\x7f' holds a control character");
+    // fuzz_episode's input: a newline in a detections prefix.
+    std::vector<uint8_t> fuzzed;
+    std::string error;
+    REQUIRE(lwit_io::read_file(LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_episode/newline_in_detections_prefix.json",
+                               &fuzzed, &error));
+    REQUIRE(lwit_io::write_file(ej, fuzzed.data(), fuzzed.size(), &error));
+    CHECK(episode_error(dir) == ej + ": frames[0].detections.center 'sparse_f000_c\\nter' holds a control character");
   }
   SUBCASE("missing, unreadable and wrong-size images") {
     write_text(ej, episode_json(image_frame() + ", " + image_frame()));
