@@ -19,16 +19,21 @@
 
 namespace lwit {
 
-// The public sizes are the plan's, exactly, on LP64 targets (x86-64, AArch64), where they
-// are written out (a public header cannot include the detector's headers): when the plan
-// changes, set them to the values test_agent_frames prints. Elsewhere (smaller pointers,
-// smaller records) the plan is smaller and the public sizes are an upper bound.
+// The public sizes are the plan's, rounded up to a multiple of kAlignment (aligned_alloc's
+// rule), exactly on LP64 targets (x86-64, AArch64), where they are written out (a public
+// header cannot include the detector's headers): when the plan changes, set them to the
+// values test_agent_frames prints. Elsewhere (smaller pointers, smaller records) the plan
+// is smaller and the public sizes are an upper bound.
 constexpr bool kLp64 = sizeof(void*) == 8 && sizeof(long) == 8;
-static_assert(kLp64 ? kAgentWorkspaceBytes == agent_plan::kRequired : kAgentWorkspaceBytes >= agent_plan::kRequired,
-              "lwit/agent.h: kAgentWorkspaceBytes must equal agent_plan::kRequired");
-static_assert(kLp64 ? kAgentConcurrentWorkspaceBytes == agent_plan::kRequiredConcurrent
-                    : kAgentConcurrentWorkspaceBytes >= agent_plan::kRequiredConcurrent,
-              "lwit/agent.h: kAgentConcurrentWorkspaceBytes must equal agent_plan::kRequiredConcurrent");
+constexpr std::size_t kPublicMinimum = agent_plan::align_up(agent_plan::kRequired);
+constexpr std::size_t kPublicConcurrent = agent_plan::align_up(agent_plan::kRequiredConcurrent);
+static_assert(kAgentWorkspaceBytes % kAlignment == 0 && kAgentConcurrentWorkspaceBytes % kAlignment == 0,
+              "lwit/agent.h: the workspace sizes are multiples of kAlignment");
+static_assert(kLp64 ? kAgentWorkspaceBytes == kPublicMinimum : kAgentWorkspaceBytes >= kPublicMinimum,
+              "lwit/agent.h: kAgentWorkspaceBytes must be agent_plan::kRequired rounded up to kAlignment");
+static_assert(kLp64 ? kAgentConcurrentWorkspaceBytes == kPublicConcurrent
+                    : kAgentConcurrentWorkspaceBytes >= kPublicConcurrent,
+              "lwit/agent.h: kAgentConcurrentWorkspaceBytes must be agent_plan::kRequiredConcurrent rounded up");
 
 // All the memory is the workspace: the Agent object is the policy's episode state and a
 // few pointers (the tables live in the workspace's kept part).

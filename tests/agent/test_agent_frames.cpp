@@ -130,9 +130,9 @@ TEST_CASE("whole episodes from frames: no heap allocation, identical across layo
   CHECK(concurrent_views->workspace_high_water() > lwit::kAgentWorkspaceBytes);
   // The plan (agent_plan.h over the stages' tables) is what a step uses, in both layouts:
   // the measured high-water mark (with the kAlignment allowance for the workspace's start)
-  // equals it, and the public constants are it.
+  // equals it, and the public constants are it rounded up to a multiple of kAlignment.
   CHECK(serial_views->workspace_high_water() == lwit::agent_plan::kRequired);
   CHECK(concurrent_views->workspace_high_water() == lwit::agent_plan::kRequiredConcurrent);
-  CHECK(lwit::kAgentWorkspaceBytes == lwit::agent_plan::kRequired);
-  CHECK(lwit::kAgentConcurrentWorkspaceBytes == lwit::agent_plan::kRequiredConcurrent);
+  CHECK(lwit::kAgentWorkspaceBytes == lwit::agent_plan::align_up(lwit::agent_plan::kRequired));
+  CHECK(lwit::kAgentConcurrentWorkspaceBytes == lwit::agent_plan::align_up(lwit::agent_plan::kRequiredConcurrent));
 }

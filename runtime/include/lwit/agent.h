@@ -43,15 +43,17 @@ namespace lwit {
 // Bytes of the one workspace the agent needs (any alignment), in two sizes; Agent::init
 // chooses the layout by the size it is given. Each is the memory plan's high-water mark
 // (runtime/agent/agent_plan.h over the detector's and the policy's plans) + kAlignment for
-// an unaligned start, static_asserted equal to it (a public header cannot include the
-// runtime's private detector headers, so the values are written out here).
+// an unaligned start, rounded up to a multiple of kAlignment (so that
+// aligned_alloc(kAlignment, size) is a valid call), static_asserted equal to it (a public
+// header cannot include the runtime's private detector headers, so the values are written
+// out here).
 //
 // kAgentWorkspaceBytes, the minimum: the agent's kept state (detector bindings, the step's
 // detections, mask and policy records, the center view's detection context, and the
 // policy's bind-time tables, kPolicyTablesBytes) and the largest scratch of one step with
 // the views detected one after another: the detector over one view, or the center view's
 // kept pyramid + the policy or the mask head.
-constexpr std::size_t kAgentWorkspaceBytes = 57680255;  // 55.0 MiB
+constexpr std::size_t kAgentWorkspaceBytes = 57680256;  // 55.0 MiB
 // kAgentConcurrentWorkspaceBytes: a region for the center view's pyramid and two detector
 // arenas, so that with an executor of 2 or more threads the views are detected in two
 // lanes at once, each on one thread: lane 0 left, right and the center's box branch, lane 1
@@ -59,7 +61,7 @@ constexpr std::size_t kAgentWorkspaceBytes = 57680255;  // 55.0 MiB
 // too, but whole views scale better over threads than a view's stages do. Results are
 // bit-identical to the minimum layout and to any thread count. With less, views run one
 // at a time. Two lanes whatever the thread count (a third thread helps the policy only).
-constexpr std::size_t kAgentConcurrentWorkspaceBytes = 121369343;  // 115.7 MiB
+constexpr std::size_t kAgentConcurrentWorkspaceBytes = 121369344;  // 115.7 MiB
 
 // Wall-clock time of the stages of one call, in milliseconds (steady clock; no allocation).
 // With concurrent views (concurrent_views(), 2+ threads) the views run in two lanes at once,
