@@ -155,18 +155,16 @@ TEST_CASE("images: other formats are refused by signature, the size before decod
   CHECK(back.pixels.empty());
 
   // A 300 x 300 JPEG whose DHT segment declares 300+ codes in one table: Debian's stb_image
-  // writes past its 257-entry size list on it.
-  const std::string dht = LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_image/jpeg_dht_over_256_codes.jpg";
-  CHECK_FALSE(lwit_io::load_frame_image(dht, &back, &error));
-  CHECK(error == dht + ": not a readable image (a JPEG Huffman table has more than 256 codes)");
-  // The same before SOF, where stb_image's header scan (stbi_info) already builds the table.
-  const std::string early = LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_image/jpeg_dht_over_256_codes_before_sof.jpg";
-  CHECK_FALSE(lwit_io::load_frame_image(early, &back, &error));
-  CHECK(error == early + ": not a readable image (a JPEG Huffman table has more than 256 codes)");
-  // And in a table that the end of the file cuts short (stb_image reads the rest as 0).
-  const std::string cut = LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_image/jpeg_dht_over_256_codes_at_end.jpg";
-  CHECK_FALSE(lwit_io::load_frame_image(cut, &back, &error));
-  CHECK(error == cut + ": not a readable image (a JPEG Huffman table has more than 256 codes)");
+  // writes past its 257-entry size list on it. Also the same before SOF, where stb_image's
+  // header scan (stbi_info) already builds the table, and in a table that the end of the
+  // file cuts short (stb_image reads the rest as 0).
+  for (const char* name : {"jpeg_dht_over_256_codes.jpg", "jpeg_dht_over_256_codes_before_sof.jpg",
+                           "jpeg_dht_over_256_codes_at_end.jpg"}) {
+    const std::string dht = std::string(LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_image/") + name;
+    CAPTURE(dht);
+    CHECK_FALSE(lwit_io::load_frame_image(dht, &back, &error));
+    CHECK(error == dht + ": not a readable image (a JPEG Huffman table has more than 256 codes)");
+  }
 
   // An unknown critical PNG chunk, whose type bytes stb_image's reason would quote: the
   // chunk walk (check_png_bounds) refuses the file first, in one printable line.
