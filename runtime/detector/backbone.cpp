@@ -13,12 +13,6 @@ namespace {
 
 constexpr const char* kBody = "detector.backbone.body";
 
-int block_width(int layer) { return 64 << layer; }
-int block_in_channels(int layer, int block) {
-  if (block > 0) return kBackboneLayerChannels[layer];
-  return layer == 0 ? 64 : kBackboneLayerChannels[layer - 1];
-}
-
 // One bottleneck of torchvision's ResNet (v1.5):
 // y = relu(conv3(relu(conv2(relu(conv1(x))))) + (downsample ? downsample(x) : x)).
 struct BlockBuffers {
@@ -81,10 +75,10 @@ Status bind_backbone(const ModelFile& model, BackboneWeights* out) {
   LWIT_RETURN_IF_ERROR(bind_conv(model, name, 64, 3, 7, &out->conv1));
   int index = 0;
   for (int layer = 0; layer < 4; ++layer) {
-    const int width = block_width(layer), channels = kBackboneLayerChannels[layer];
+    const int width = backbone_block_width(layer), channels = kBackboneLayerChannels[layer];
     for (int b = 0; b < kBackboneBlocksPerLayer[layer]; ++b, ++index) {
       BottleneckWeights& w = out->blocks[index];
-      const int in_c = block_in_channels(layer, b);
+      const int in_c = backbone_block_in_channels(layer, b);
       std::snprintf(name, sizeof(name), "%s.layer%d.%d.conv1", kBody, layer + 1, b);
       LWIT_RETURN_IF_ERROR(bind_conv(model, name, width, in_c, 1, &w.conv1));
       w.stride = (b == 0 && layer > 0) ? 2 : 1;

@@ -26,6 +26,13 @@ struct BackboneWeights {
 constexpr int kBackboneBlocksPerLayer[4] = {3, 4, 6, 3};
 constexpr int kBackboneLayerChannels[4] = {256, 512, 1024, 2048};  // C2..C5
 
+// Width of layer `layer`'s bottlenecks (their conv1/conv2 channels), and the channels that
+// block `block` of it reads.
+constexpr int backbone_block_width(int layer) { return 64 << layer; }
+constexpr int backbone_block_in_channels(int layer, int block) {
+  return block > 0 ? kBackboneLayerChannels[layer] : layer == 0 ? 64 : kBackboneLayerChannels[layer - 1];
+}
+
 // Binds `detector.backbone.body.*`; the error names any missing/mis-shaped tensor.
 Status bind_backbone(const ModelFile& model, BackboneWeights* out);
 

@@ -1,18 +1,6 @@
 #include "kernels/upsample.h"
 
-#include <cmath>
-
 namespace lwit {
-namespace {
-
-// PyTorch's nearest_idx for an explicit output size (upsample_nearest2d, no scale given).
-int nearest_src(int dst, int in, int out) {
-  const float scale = float(in) / float(out);
-  const int src = int(std::floor(float(dst) * scale));
-  return src < in - 1 ? src : in - 1;
-}
-
-}  // namespace
 
 void upsample_nearest_add(int channels, int in_h, int in_w, const float* top, int out_h,
                           int out_w, const float* lateral, float* out, Executor& executor) {
@@ -20,13 +8,13 @@ void upsample_nearest_add(int channels, int in_h, int in_w, const float* top, in
     for (int64_t row = begin; row < end; ++row) {
       const int64_t c = row / out_h;
       const int y = int(row % out_h);
-      const float* src = top + (c * in_h + nearest_src(y, in_h, out_h)) * in_w;
+      const float* src = top + (c * in_h + upsample_nearest_source(y, in_h, out_h)) * in_w;
       const float* lat = lateral + row * out_w;
       float* dst = out + row * out_w;
       if (out_w == 2 * in_w) {
         for (int x = 0; x < out_w; ++x) dst[x] = lat[x] + src[x >> 1];
       } else {
-        for (int x = 0; x < out_w; ++x) dst[x] = lat[x] + src[nearest_src(x, in_w, out_w)];
+        for (int x = 0; x < out_w; ++x) dst[x] = lat[x] + src[upsample_nearest_source(x, in_w, out_w)];
       }
     }
   });

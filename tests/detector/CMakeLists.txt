@@ -26,3 +26,13 @@ lwit_add_doctest(test_winograd_weights SOURCES test_winograd_weights.cpp LIBS lw
 # The detector's memory plan: every stage's arena high water equals its plan constant.
 lwit_add_doctest(test_detector_plan SOURCES test_detector_plan.cpp LIBS lwit_io lwit_threads LABELS "detector;slow"
                  FIXTURES "detector_ref;model_ref")
+# Issue 14: the int8 trunk vs lwit.int8_reference's simulation, code for code
+# (int8_trunk_ref: ${LWIT_FIXTURES_DIR}/int8_trunk, lwit.fixtures.int8_trunk).
+add_test(NAME fixtures_int8_trunk
+  COMMAND ${LWIT_PYTHON} -m lwit.fixtures.int8_trunk ${LWIT_FIXTURES_DIR}/detector ${LWIT_FIXTURES_DIR}/model
+          ${LWIT_FIXTURES_DIR}/model_int8 ${LWIT_FIXTURES_DIR}/int8_trunk)
+set_tests_properties(fixtures_int8_trunk PROPERTIES
+  FIXTURES_SETUP int8_trunk_ref FIXTURES_REQUIRED "detector_ref;model_ref;model_int8_ref" LABELS "python;fixtures"
+  ENVIRONMENT "PYTHONPATH=${LWIT_CONVERTERS_DIR}" TIMEOUT 600)
+lwit_add_doctest(test_int8_trunk SOURCES test_int8_trunk.cpp LIBS lwit_io lwit_threads LABELS "detector;int8"
+                 FIXTURES "model_ref;model_int8_ref;int8_trunk_ref")

@@ -1,0 +1,177 @@
+// The int8 trunk (detector/int8/int8_trunk.h) against lwit.int8_reference's simulation
+// (fixture int8_trunk_ref, lwit.fixtures.int8_trunk): on the int8 model fixture and the
+// detector fixture's normalised inputs, the u8 codes of conv1's output, of C2..C5 (layer1..4)
+// and of the five FPN levels equal the simulation's BIT FOR BIT, on every int8 body this
+// build and CPU have, at 1, 2 and 3 threads. No tolerance: integer results. Also: no heap
+// use, the arena's high water is the plan (kInt8TrunkArenaBytes), the pyramid stays
+// allocated, and the binder's refusals.
+#include <doctest/doctest.h>
+
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "alloc_counter.h"
+#include "detector/int8/int8_trunk.h"
+#include "detector/int8/int8_trunk_plan.h"
+#include "detector/trunk_plan.h"
+#include "kernels/int8/int8_dispatch.h"
+#include "lwit/model_file.h"
+#include "lwit/thread_pool.h"
+#include "mapped_file.h"
+#include "npy.h"
+#include "test_harness.h"
+
+namespace {
+
+using lwit::kernels::Int8Isa;
+
+const std::string kRefDir = std::string(LWIT_FIXTURES_DIR) + "/int8_trunk";
+const std::string kInt8Model = std::string(LWIT_FIXTURES_DIR) + "/model_int8/model.lwt";
+const std::string kFp32Model = std::string(LWIT_FIXTURES_DIR) + "/model/model.lwt";
+const char* const kViews[] = {"view12", "view20"};  // lwit.fixtures.int8_trunk.VIEWS
+
+lwit_io::NpyArray load(const std::string& path) {
+  lwit_io::NpyArray a;
+  std::string error;
+  REQUIRE_MESSAGE(lwit_io::read_npy(path, &a, &error), error);
+  return a;
+}
+
+struct Model {
+  lwit_io::MappedFile file;
+  lwit::ModelFile model;
+  lwit::Int8TrunkWeights trunk;
+  Model() {
+    std::string error;
+    REQUIRE_MESSAGE(file.open(kInt8Model, &error), error);
+    const lwit::Status st = model.open(file.data(), file.size());
+    REQUIRE_MESSAGE(st.ok(), st.message);
+    const lwit::Status bound = lwit::bind_int8_trunk(model, &trunk);
+    REQUIRE_MESSAGE(bound.ok(), bound.message);
+  }
+};
+
+Model& model() {
+  static Model m;
+  return m;
+}
+
+// One reference tensor and where the run puts the same codes.
+struct Tap {
+  std::string name;
+  lwit_io::NpyArray want;
+  std::vector<uint8_t> got;
+};
+
+// The simulation's codes of `view`, in the order stem, c2..c5, p2..p6.
+std::vector<Tap> reference(const std::string& view) {
+  std::vector<Tap> taps;
+  for (const char* name : {"stem", "c2", "c3", "c4", "c5", "p2", "p3", "p4", "p5", "p6"}) {
+    Tap t{name, load(kRefDir + "/" + view + "/" + name + ".npy"), {}};
+    REQUIRE(t.want.dtype == lwit_io::NpyDType::kU8);
+    t.got.assign(std::size_t(t.want.numel()), 0xA5);
+    taps.push_back(std::move(t));
+  }
+  return taps;
+}
+
+// Runs the trunk on `image` into taps[].got; checks the plan, the pyramid and the heap.
+void run(const float* image, lwit::Executor& ex, std::vector<Tap>& taps) {
+  lwit_test::TestArena arena(lwit::kInt8TrunkArenaBytes);
+  lwit::Int8TrunkTaps body;
+  body.stem = taps[0].got.data();
+  for (int l = 0; l < 4; ++l) body.c[l] = taps[1 + l].got.data();
+  lwit::Int8Pyramid p;
+  lwit::Status st;
+  {
+    lwit_test::AllocationCounter counter;
+    st = lwit::run_int8_trunk(model().trunk, image, arena.arena, ex, &p, &body);
+    CHECK(counter.count() == 0);
+  }
+  REQUIRE_MESSAGE(st.ok(), st.message);
+  CHECK(arena.arena.high_water() == lwit::kInt8TrunkArenaBytes);
+  CHECK(arena.arena.used() == lwit::kInt8PyramidBytes);
+  CHECK(std::memcmp(&p.quantization.scale, &model().trunk.layer[3].output.scale, 4) == 0);
+  CHECK(p.quantization.zero_point == model().trunk.layer[3].output.zero_point);
+  for (int l = 0; l < lwit::kFpnLevels; ++l) {
+    Tap& t = taps[5 + l];
+    REQUIRE(t.want.shape == std::vector<int64_t>{lwit::kFpnChannels, p.height[l], p.width[l]});
+    std::memcpy(t.got.data(), p.level[l], t.got.size());
+  }
+}
+
+void check_equal(const std::vector<Tap>& taps) {
+  for (const Tap& t : taps) {
+    CAPTURE(t.name);
+    long first = -1, count = 0;
+    for (std::size_t i = 0; i < t.got.size(); ++i) {
+      if (t.got[i] != t.want.u8()[i]) {
+        if (first < 0) first = long(i);
+        ++count;
+      }
+    }
+    CAPTURE(first);
+    CHECK(count == 0);
+  }
+}
+
+std::vector<Int8Isa> bodies() {
+  std::vector<Int8Isa> v;
+  for (Int8Isa isa : {Int8Isa::kPlain, Int8Isa::kAvx2, Int8Isa::kAvxVnni, Int8Isa::kAvx512Bw,
+                      Int8Isa::kAvx512Vnni, Int8Isa::kNeon, Int8Isa::kNeonDot}) {
+    if (lwit::kernels::int8_isa_available(isa)) v.push_back(isa);
+  }
+  return v;
+}
+
+}  // namespace
+
+TEST_CASE("the int8 trunk's codes equal lwit.int8_reference's, every body, 1/2/3 threads") {
+  static lwit::ThreadPool one(1), two(2), three(3);
+  lwit::Executor* executors[] = {&one, &two, &three};
+  const Int8Isa dispatched = lwit::kernels::active_int8_isa();
+  for (const char* view : kViews) {
+    CAPTURE(view);
+    const auto input = load(kRefDir + "/" + view + "/input.npy");
+    REQUIRE(input.shape == std::vector<int64_t>{3, lwit::kPad, lwit::kPad});
+    std::vector<Tap> taps = reference(view);
+    for (Int8Isa isa : bodies()) {
+      CAPTURE(lwit::kernels::int8_isa_name(isa));
+      REQUIRE(lwit::kernels::set_int8_isa(isa));
+      for (lwit::Executor* ex : executors) {
+        CAPTURE(ex->threads());
+        for (Tap& t : taps) std::memset(t.got.data(), 0xA5, t.got.size());
+        run(input.f32(), *ex, taps);
+        check_equal(taps);
+      }
+    }
+  }
+  REQUIRE(lwit::kernels::set_int8_isa(dispatched));
+}
+
+TEST_CASE("the int8 trunk's workspace is within the fp32 trunk's") {
+  MESSAGE("kInt8TrunkArenaBytes " << lwit::kInt8TrunkArenaBytes << " (fp32 kTrunkArenaBytes "
+                                  << lwit::kTrunkArenaBytes << "), pyramid " << lwit::kInt8PyramidBytes);
+  CHECK(lwit::kInt8TrunkArenaBytes <= lwit::kTrunkArenaBytes);
+  lwit_test::TestArena small(lwit::kInt8TrunkArenaBytes - 1);
+  const auto input = load(kRefDir + "/" + kViews[0] + "/input.npy");
+  lwit::Int8Pyramid p;
+  const lwit::Status st = lwit::run_int8_trunk(model().trunk, input.f32(), small.arena, lwit::serial_executor(), &p);
+  CHECK(st.code == lwit::StatusCode::kWorkspaceTooSmall);
+  CHECK(small.arena.used() == 0);
+}
+
+TEST_CASE("bind_int8_trunk refuses an fp32 file, naming why") {
+  lwit_io::MappedFile file;
+  std::string error;
+  REQUIRE_MESSAGE(file.open(kFp32Model, &error), error);
+  lwit::ModelFile fp32;
+  lwit::OpenOptions options;
+  options.verify_data_checksums = false;
+  REQUIRE(fp32.open(file.data(), file.size(), options).ok());
+  lwit::Int8TrunkWeights w;
+  const lwit::Status st = lwit::bind_int8_trunk(fp32, &w);
+  CHECK(st.code == lwit::StatusCode::kBadModel);
+  CHECK(std::string(st.message).find("quantization is 0") != std::string::npos);
+}
