@@ -26,6 +26,12 @@
 
 namespace {
 
+// The first 64-byte aligned byte of a workspace allocated 64 bytes too large: the plans
+// count from an aligned start.
+unsigned char* aligned(std::vector<unsigned char>& workspace) {
+  return workspace.data() + (64 - reinterpret_cast<std::uintptr_t>(workspace.data()) % 64) % 64;
+}
+
 struct Setup {
   lwit_io::MappedFile file;
   lwit::ModelFile model;
@@ -59,7 +65,7 @@ void BM_Trunk(benchmark::State& state) {
   lwit::ThreadPool pool(int(state.range(0)));
   const lwit_bench::WallTimer timer;
   for (auto _ : state) {
-    lwit::Arena arena(setup.workspace.data(), lwit::kTrunkArenaBytes);
+    lwit::Arena arena(aligned(setup.workspace), lwit::kTrunkArenaBytes);
     lwit::FpnFeatures pyramid;
     const lwit::Status st = lwit::run_trunk(setup.trunk, setup.image.data(), arena, pool, &pyramid);
     if (!st.ok()) state.SkipWithError(st.message);
@@ -106,8 +112,7 @@ void BM_Int8Trunk(benchmark::State& state) {
   lwit::ThreadPool pool(int(state.range(0)));
   const lwit_bench::WallTimer timer;
   for (auto _ : state) {
-    lwit::Arena arena(setup.workspace.data() + (64 - reinterpret_cast<std::uintptr_t>(setup.workspace.data()) % 64) % 64,
-                      lwit::kInt8TrunkArenaBytes);
+    lwit::Arena arena(aligned(setup.workspace), lwit::kInt8TrunkArenaBytes);
     lwit::Int8Pyramid pyramid;
     const lwit::Status st = lwit::run_int8_trunk(setup.trunk, fp32.image.data(), arena, pool, &pyramid);
     if (!st.ok()) state.SkipWithError(st.message);

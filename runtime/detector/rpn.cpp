@@ -28,6 +28,30 @@ Status bind_rpn(const ModelFile& model, RpnWeights* out) {
                    &out->bbox_pred);
 }
 
+Status rpn_predict_level(const ConvWeights& cls_logits, const ConvWeights& bbox_pred, int level, int h, int wd,
+                         const float* t, float* cls, float* box, Arena& scratch, Executor& executor,
+                         float* objectness, float (*deltas)[4]) {
+  Conv2dEpilogue cls_epilogue;
+  cls_epilogue.bias = cls_logits.bias;
+  LWIT_RETURN_IF_ERROR(conv2d(conv_shape(kFpnChannels, h, wd, kAnchorsPerLocation, 1, 1, 0), t,
+                              cls_logits.weight, cls_epilogue, cls, scratch, executor));
+  Conv2dEpilogue box_epilogue;
+  box_epilogue.bias = bbox_pred.bias;
+  LWIT_RETURN_IF_ERROR(conv2d(conv_shape(kFpnChannels, h, wd, 4 * kAnchorsPerLocation, 1, 1, 0), t,
+                              bbox_pred.weight, box_epilogue, box, scratch, executor));
+  // permute_and_flatten: [A, H, W] -> (y, x, a); [A * 4, H, W] -> (y, x, a) x 4.
+  const int cells = h * wd;
+  const int offset = level_offset(level);
+  for (int cell = 0; cell < cells; ++cell) {
+    for (int a = 0; a < kAnchorsPerLocation; ++a) {
+      const int anchor = offset + cell * kAnchorsPerLocation + a;
+      objectness[anchor] = cls[a * cells + cell];
+      for (int c = 0; c < 4; ++c) deltas[anchor][c] = box[(a * 4 + c) * cells + cell];
+    }
+  }
+  return Status::Ok();
+}
+
 namespace {
 
 // One level of the head; `transformed`: the 3x3 conv weights for Winograd.
@@ -59,23 +83,8 @@ Status rpn_head_level(const RpnWeights& w, const FpnFeatures& features, int leve
                                                           conv_epilogue, t, scratch, executor)
                            : conv2d(conv, features.level[level], w.conv.weight, conv_epilogue, t,
                                     scratch, executor));
-  Conv2dEpilogue cls_epilogue;
-  cls_epilogue.bias = w.cls_logits.bias;
-  LWIT_RETURN_IF_ERROR(conv2d(conv_shape(kFpnChannels, h, wd, kAnchorsPerLocation, 1, 1, 0), t,
-                              w.cls_logits.weight, cls_epilogue, cls, scratch, executor));
-  Conv2dEpilogue box_epilogue;
-  box_epilogue.bias = w.bbox_pred.bias;
-  LWIT_RETURN_IF_ERROR(conv2d(conv_shape(kFpnChannels, h, wd, 4 * kAnchorsPerLocation, 1, 1, 0), t,
-                              w.bbox_pred.weight, box_epilogue, box, scratch, executor));
-  // permute_and_flatten: [A, H, W] -> (y, x, a); [A * 4, H, W] -> (y, x, a) x 4.
-  const int offset = level_offset(level);
-  for (int cell = 0; cell < cells; ++cell) {
-    for (int a = 0; a < kAnchorsPerLocation; ++a) {
-      const int anchor = offset + cell * kAnchorsPerLocation + a;
-      objectness[anchor] = cls[a * cells + cell];
-      for (int c = 0; c < 4; ++c) deltas[anchor][c] = box[(a * 4 + c) * cells + cell];
-    }
-  }
+  LWIT_RETURN_IF_ERROR(rpn_predict_level(w.cls_logits, w.bbox_pred, level, h, wd, t, cls, box, scratch, executor,
+                                         objectness, deltas));
   arena.release(mark);
   return Status::Ok();
 }

@@ -55,6 +55,14 @@ struct Proposals {
 Status rpn_head(const RpnWeights& weights, const FpnFeatures& features, Arena& arena,
                 Executor& executor, float* objectness, float (*deltas)[4]);
 
+// The head's 1x1 objectness and box convs on level `level`'s conv output t [kFpnChannels,
+// h, wd] (after its ReLU) into cls [kAnchorsPerLocation, h, wd] and box [4 *
+// kAnchorsPerLocation, h, wd], then scattered in anchor order into objectness and deltas
+// (permute_and_flatten). Scratch: conv2d_scratch_bytes() from `scratch`.
+Status rpn_predict_level(const ConvWeights& cls_logits, const ConvWeights& bbox_pred, int level, int h, int wd,
+                         const float* t, float* cls, float* box, Arena& scratch, Executor& executor,
+                         float* objectness, float (*deltas)[4]);
+
 // filter_proposals over the head's outputs. Temporaries from `arena`, released.
 Status rpn_filter_proposals(const float* objectness, const float (*deltas)[4],
                             const RpnConfig& config, Arena& arena, Proposals* out);

@@ -1,17 +1,23 @@
-// The int8 trunk (detector/int8/int8_trunk.h) against lwit.int8_reference's simulation
-// (fixture int8_trunk_ref, lwit.fixtures.int8_trunk): on the int8 model fixture and the
-// detector fixture's normalised inputs, the u8 codes of conv1's output, of C2..C5 (layer1..4)
-// and of the five FPN levels equal the simulation's BIT FOR BIT, on every int8 body this
-// build and CPU have, at 1, 2 and 3 threads. No tolerance: integer results. Also: no heap
-// use, the arena's high water is the plan (kInt8TrunkArenaBytes), the pyramid stays
-// allocated, and the binder's refusals.
+// The int8 trunk (detector/int8/int8_trunk.h) and RPN head (int8_rpn.h) against
+// lwit.int8_reference's simulation (fixture int8_trunk_ref, lwit.fixtures.int8_trunk): on the
+// int8 model fixture and the detector fixture's normalised inputs, the u8 codes of conv1's
+// output, of C2..C5 (layer1..4), of the five FPN levels and of the RPN's 3x3 conv on each
+// level equal the simulation's BIT FOR BIT, on every int8 body this build and CPU have, at
+// 1, 2 and 3 threads. No tolerance: integer results. The head's fp32 1x1 convs on the
+// dequantised codes are the same bits on every body and thread count, and within relative
+// L2 1e-7 of torch's (identical inputs, only the float32 summation order differs; measured
+// 1.2e-9 .. 2.9e-9). Also: no heap use, the arenas' high water is the plan (kInt8TrunkArenaBytes,
+// kInt8RpnHeadArenaBytes), the pyramid stays allocated, and the binder's refusals.
 #include <doctest/doctest.h>
 
+#include <cmath>
 #include <cstring>
 #include <string>
 #include <vector>
 
 #include "alloc_counter.h"
+#include "detector/anchors.h"
+#include "detector/int8/int8_rpn.h"
 #include "detector/int8/int8_trunk.h"
 #include "detector/int8/int8_trunk_plan.h"
 #include "detector/trunk_plan.h"
@@ -42,6 +48,7 @@ struct Model {
   lwit_io::MappedFile file;
   lwit::ModelFile model;
   lwit::Int8TrunkWeights trunk;
+  lwit::Int8RpnWeights rpn;
   Model() {
     std::string error;
     REQUIRE_MESSAGE(file.open(kInt8Model, &error), error);
@@ -49,6 +56,8 @@ struct Model {
     REQUIRE_MESSAGE(st.ok(), st.message);
     const lwit::Status bound = lwit::bind_int8_trunk(model, &trunk);
     REQUIRE_MESSAGE(bound.ok(), bound.message);
+    const lwit::Status head = lwit::bind_int8_rpn(model, trunk, &rpn);
+    REQUIRE_MESSAGE(head.ok(), head.message);
   }
 };
 
@@ -64,10 +73,11 @@ struct Tap {
   std::vector<uint8_t> got;
 };
 
-// The simulation's codes of `view`, in the order stem, c2..c5, p2..p6.
+// The simulation's codes of `view`, in the order stem, c2..c5, p2..p6, rpn_conv0..4.
 std::vector<Tap> reference(const std::string& view) {
   std::vector<Tap> taps;
-  for (const char* name : {"stem", "c2", "c3", "c4", "c5", "p2", "p3", "p4", "p5", "p6"}) {
+  for (const char* name : {"stem", "c2", "c3", "c4", "c5", "p2", "p3", "p4", "p5", "p6", "rpn_conv0", "rpn_conv1",
+                           "rpn_conv2", "rpn_conv3", "rpn_conv4"}) {
     Tap t{name, load(kRefDir + "/" + view + "/" + name + ".npy"), {}};
     REQUIRE(t.want.dtype == lwit_io::NpyDType::kU8);
     t.got.assign(std::size_t(t.want.numel()), 0xA5);
@@ -76,8 +86,45 @@ std::vector<Tap> reference(const std::string& view) {
   return taps;
 }
 
-// Runs the trunk on `image` into taps[].got; checks the plan, the pyramid and the heap.
-void run(const float* image, lwit::Executor& ex, std::vector<Tap>& taps) {
+// The simulated head's objectness and deltas in anchor order (rpn_head()'s layout).
+void reference_head(const std::string& view, std::vector<float>* objectness, std::vector<float>* deltas) {
+  objectness->assign(lwit::kTotalAnchors, 0.0f);
+  deltas->assign(4 * std::size_t(lwit::kTotalAnchors), 0.0f);
+  int offset = 0;
+  for (int l = 0; l < lwit::kFpnLevels; ++l) {
+    const auto cls = load(kRefDir + "/" + view + "/rpn_objectness" + std::to_string(l) + ".npy");
+    const auto box = load(kRefDir + "/" + view + "/rpn_deltas" + std::to_string(l) + ".npy");
+    const int cells = lwit::fpn_level_size(l) * lwit::fpn_level_size(l), A = lwit::kAnchorsPerLocation;
+    REQUIRE(cls.numel() == A * cells);
+    REQUIRE(box.numel() == 4 * A * cells);
+    for (int cell = 0; cell < cells; ++cell) {
+      for (int a = 0; a < A; ++a) {
+        const int anchor = offset + cell * A + a;
+        (*objectness)[anchor] = cls.f32()[a * cells + cell];
+        for (int c = 0; c < 4; ++c) (*deltas)[4 * anchor + c] = box.f32()[(a * 4 + c) * cells + cell];
+      }
+    }
+    offset += lwit::anchors_in_level(l);
+  }
+}
+
+double relative_l2(const std::vector<float>& got, const std::vector<float>& want) {
+  double diff = 0, norm = 0;
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    diff += (double(got[i]) - want[i]) * (double(got[i]) - want[i]);
+    norm += double(want[i]) * want[i];
+  }
+  return std::sqrt(diff / (norm > 0 ? norm : 1));
+}
+
+struct HeadOutputs {
+  std::vector<float> objectness = std::vector<float>(lwit::kTotalAnchors);
+  std::vector<float> deltas = std::vector<float>(4 * std::size_t(lwit::kTotalAnchors));
+};
+
+// Runs the trunk and the RPN head on `image` into taps[].got and *head; checks the plans,
+// the pyramid and the heap.
+void run(const float* image, lwit::Executor& ex, std::vector<Tap>& taps, HeadOutputs* head) {
   lwit_test::TestArena arena(lwit::kInt8TrunkArenaBytes);
   lwit::Int8TrunkTaps body;
   body.stem = taps[0].got.data();
@@ -99,6 +146,18 @@ void run(const float* image, lwit::Executor& ex, std::vector<Tap>& taps) {
     REQUIRE(t.want.shape == std::vector<int64_t>{lwit::kFpnChannels, p.height[l], p.width[l]});
     std::memcpy(t.got.data(), p.level[l], t.got.size());
   }
+  lwit_test::TestArena head_arena(lwit::kInt8RpnHeadArenaBytes);
+  uint8_t* conv_codes[lwit::kFpnLevels];
+  for (int l = 0; l < lwit::kFpnLevels; ++l) conv_codes[l] = taps[10 + l].got.data();
+  {
+    lwit_test::AllocationCounter counter;
+    st = lwit::int8_rpn_head(model().rpn, p, head_arena.arena, ex, head->objectness.data(),
+                             reinterpret_cast<float(*)[4]>(head->deltas.data()), conv_codes);
+    CHECK(counter.count() == 0);
+  }
+  REQUIRE_MESSAGE(st.ok(), st.message);
+  CHECK(head_arena.arena.high_water() == lwit::kInt8RpnHeadArenaBytes);
+  CHECK(head_arena.arena.used() == 0);
 }
 
 void check_equal(const std::vector<Tap>& taps) {
@@ -127,7 +186,7 @@ std::vector<Int8Isa> bodies() {
 
 }  // namespace
 
-TEST_CASE("the int8 trunk's codes equal lwit.int8_reference's, every body, 1/2/3 threads") {
+TEST_CASE("the int8 trunk's and RPN conv's codes equal lwit.int8_reference's, every body, 1/2/3 threads") {
   static lwit::ThreadPool one(1), two(2), three(3);
   lwit::Executor* executors[] = {&one, &two, &three};
   const Int8Isa dispatched = lwit::kernels::active_int8_isa();
@@ -136,14 +195,31 @@ TEST_CASE("the int8 trunk's codes equal lwit.int8_reference's, every body, 1/2/3
     const auto input = load(kRefDir + "/" + view + "/input.npy");
     REQUIRE(input.shape == std::vector<int64_t>{3, lwit::kPad, lwit::kPad});
     std::vector<Tap> taps = reference(view);
+    std::vector<float> want_objectness, want_deltas;
+    reference_head(view, &want_objectness, &want_deltas);
+    HeadOutputs head, first;
+    bool have_first = false;
     for (Int8Isa isa : bodies()) {
       CAPTURE(lwit::kernels::int8_isa_name(isa));
       REQUIRE(lwit::kernels::set_int8_isa(isa));
       for (lwit::Executor* ex : executors) {
         CAPTURE(ex->threads());
         for (Tap& t : taps) std::memset(t.got.data(), 0xA5, t.got.size());
-        run(input.f32(), *ex, taps);
+        run(input.f32(), *ex, taps, &head);
         check_equal(taps);
+        // The fp32 1x1 convs: the same bits on every body and thread count (their input
+        // codes are), and close to torch's.
+        if (!have_first) {
+          first = head;
+          have_first = true;
+          const double e_obj = relative_l2(head.objectness, want_objectness);
+          const double e_del = relative_l2(head.deltas, want_deltas);
+          MESSAGE(std::string(view) << ": RPN objectness rel L2 " << e_obj << ", deltas rel L2 " << e_del);
+          CHECK(e_obj < 1e-7);
+          CHECK(e_del < 1e-7);
+        }
+        CHECK(head.objectness == first.objectness);
+        CHECK(head.deltas == first.deltas);
       }
     }
   }
@@ -152,7 +228,8 @@ TEST_CASE("the int8 trunk's codes equal lwit.int8_reference's, every body, 1/2/3
 
 TEST_CASE("the int8 trunk's workspace is within the fp32 trunk's") {
   MESSAGE("kInt8TrunkArenaBytes " << lwit::kInt8TrunkArenaBytes << " (fp32 kTrunkArenaBytes "
-                                  << lwit::kTrunkArenaBytes << "), pyramid " << lwit::kInt8PyramidBytes);
+                                  << lwit::kTrunkArenaBytes << "), pyramid " << lwit::kInt8PyramidBytes
+                                  << "; kInt8RpnHeadArenaBytes " << lwit::kInt8RpnHeadArenaBytes);
   CHECK(lwit::kInt8TrunkArenaBytes <= lwit::kTrunkArenaBytes);
   lwit_test::TestArena small(lwit::kInt8TrunkArenaBytes - 1);
   const auto input = load(kRefDir + "/" + kViews[0] + "/input.npy");
