@@ -9,22 +9,38 @@
 namespace lwit {
 namespace {
 
+// The per-channel constants of the residual epilogue, in locals: the u8 stores may alias
+// anything, so fields read through pointers would be reloaded at every element.
+struct ChannelEpilogue {
+  int32_t zr, mr, sr, mult, shift, zo, lo, hi;
+  int64_t half;
+  uint8_t apply(int32_t acc, uint8_t x) const {
+    const int64_t r = ((int64_t(x) - zr) * mr + half) >> sr;
+    return int8_detail::requantize(int8_detail::wrap_add(acc, uint32_t(uint64_t(r))), mult, shift, zo, lo, hi);
+  }
+};
+
 // acc[o, p] + r(R at p's nearest source), requantised; one output channel.
 void residual_epilogue(const Int8Layer& l, const Int8Requant& rq, const Int8ResidualCodes& res, int o, int oh,
                        int ow, const int32_t* acc, uint8_t* out) {
-  const int32_t zr = l.res_input.zero_point, mr = l.res_multiplier[o], sr = l.res_shift[o];
-  const int64_t half = int64_t(1) << (sr - 1);
-  const int32_t mult = l.multiplier[o], shift = l.shift[o];
+  const int32_t sr = l.res_shift[o];
+  const ChannelEpilogue e{l.res_input.zero_point, l.res_multiplier[o], sr, l.multiplier[o], l.shift[o],
+                          rq.output_zero_point, rq.out_min, rq.out_max, int64_t(1) << (sr - 1)};
   const uint8_t* plane = res.codes + long(o) * res.h * res.w;
+  if (res.h == oh && res.w == ow) {  // a bottleneck's identity: element for element
+    const long n = long(oh) * ow;
+    for (long i = 0; i < n; ++i) out[i] = e.apply(acc[i], plane[i]);
+    return;
+  }
+  const int rw = res.w;
   for (int y = 0; y < oh; ++y) {
-    const uint8_t* src = plane + long(upsample_nearest_source(y, res.h, oh)) * res.w;
+    const uint8_t* src = plane + long(upsample_nearest_source(y, res.h, oh)) * rw;
     const int32_t* a = acc + long(y) * ow;
     uint8_t* d = out + long(y) * ow;
-    for (int x = 0; x < ow; ++x) {
-      const int sx = res.w == ow ? x : upsample_nearest_source(x, res.w, ow);
-      const int64_t r = ((int64_t(src[sx]) - zr) * mr + half) >> sr;
-      const int32_t sum = int8_detail::wrap_add(a[x], uint32_t(uint64_t(r)));
-      d[x] = int8_detail::requantize(sum, mult, shift, rq.output_zero_point, rq.out_min, rq.out_max);
+    if (ow == 2 * rw) {  // the FPN's top-down step
+      for (int x = 0; x < ow; ++x) d[x] = e.apply(a[x], src[x >> 1]);
+    } else {
+      for (int x = 0; x < ow; ++x) d[x] = e.apply(a[x], src[upsample_nearest_source(x, rw, ow)]);
     }
   }
 }
