@@ -252,3 +252,64 @@ TEST_CASE("bind_int8_trunk refuses an fp32 file, naming why") {
   CHECK(st.code == lwit::StatusCode::kBadModel);
   CHECK(std::string(st.message).find("quantization is 0") != std::string::npos);
 }
+
+namespace {
+
+// A private copy of the int8 file with one tensor's element changed (the data checksums are
+// then not verified; the reader's value checks still run).
+struct PatchedModel {
+  lwit_test::Workspace bytes{model().file.size()};
+  lwit::ModelFile file;
+  PatchedModel() { std::memcpy(bytes.data, model().file.data(), model().file.size()); }
+  // The element `index` of tensor `name`, in the copy.
+  void* element(const char* name, std::size_t index, std::size_t item) {
+    lwit::TensorView t;
+    REQUIRE_MESSAGE(model().model.find(name, &t), name);
+    const auto* base = static_cast<const uint8_t*>(model().file.data());
+    const std::size_t at = std::size_t(static_cast<const uint8_t*>(t.data) - base);
+    return static_cast<uint8_t*>(bytes.data) + at + index * item;
+  }
+  std::string bind_error() {
+    lwit::OpenOptions options;
+    options.verify_data_checksums = false;
+    const lwit::Status opened = file.open(bytes.data, bytes.size, options);
+    REQUIRE_MESSAGE(opened.ok(), opened.message);
+    lwit::Int8TrunkWeights w;
+    const lwit::Status st = lwit::bind_int8_trunk(file, &w);
+    CHECK(st.code == lwit::StatusCode::kBadModel);
+    return st.message;
+  }
+};
+
+}  // namespace
+
+TEST_CASE("bind_int8_trunk names a reader whose quantisation is not its writer's, and wrong row sums") {
+  {
+    PatchedModel m;
+    float* scale = static_cast<float*>(m.element("detector.backbone.body.layer2.0.conv1.input_scale", 0, 4));
+    *scale *= 2.0f;
+    const std::string e = m.bind_error();
+    MESSAGE(e);
+    CHECK(e.find("detector.backbone.body.layer2.0.conv1: input (scale ") == 0);
+    CHECK(e.find(") differs from detector.backbone.body.layer1.2.conv3's output (scale ") != std::string::npos);
+    CHECK(e.back() == ')');  // not cut short
+  }
+  {
+    PatchedModel m;
+    int32_t* zp = static_cast<int32_t*>(m.element("detector.backbone.fpn.inner_blocks.1.0.res.input_zero_point", 0, 4));
+    *zp = (*zp + 1) % 256;
+    const std::string e = m.bind_error();
+    MESSAGE(e);
+    CHECK(e.find("detector.backbone.fpn.inner_blocks.1.0: residual (scale ") == 0);
+    CHECK(e.find("differs from detector.backbone.fpn.inner_blocks.2.0's output") != std::string::npos);
+    CHECK(e.back() == ')');
+  }
+  {
+    PatchedModel m;
+    int32_t* sum = static_cast<int32_t*>(m.element("detector.backbone.body.layer3.1.conv2.weight.row_sums", 5, 4));
+    *sum += 1;
+    const std::string e = m.bind_error();
+    MESSAGE(e);
+    CHECK(e.find("tensor detector.backbone.body.layer3.1.conv2.weight.row_sums: element 5 is") == 0);
+  }
+}

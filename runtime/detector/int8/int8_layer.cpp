@@ -113,13 +113,11 @@ Status check_int8_link(const Int8Layer& a, const Int8Layer& b, Int8Link link) {
   if (std::memcmp(&got.scale, &a.output.scale, sizeof(float)) == 0 && got.zero_point == a.output.zero_point) {
     return Status::Ok();
   }
-  const char* what = link == Int8Link::kInput ? "reads its input" : link == Int8Link::kResidual ? "reads its residual"
-                                                                                                : "writes its output";
+  const char* what = link == Int8Link::kInput ? "input" : link == Int8Link::kResidual ? "residual" : "output";
   // Layer names without the weight's ".weight".
   const int na = int(std::strlen(a.name)) - 7, nb = int(std::strlen(b.name)) - 7;
   return Status::Error(StatusCode::kBadModel,
-                       "%.*s %s at scale %.9g zero point %d, but %.*s writes scale %.9g zero point %d "
-                       "(the int8 path needs one quantisation per activation tensor)",
+                       "%.*s: %s (scale %.9g, zero point %d) differs from %.*s's output (scale %.9g, zero point %d)",
                        nb, b.name, what, double(got.scale), got.zero_point, na, a.name, double(a.output.scale),
                        a.output.zero_point);
 }

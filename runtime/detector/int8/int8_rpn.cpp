@@ -63,7 +63,8 @@ Status int8_rpn_head(const Int8RpnWeights& w, const Int8Pyramid& p, Arena& arena
                          double(p.quantization.scale), p.quantization.zero_point);
   }
   for (int level = 0; level < kFpnLevels; ++level) {
-    LWIT_RETURN_IF_ERROR(head_level(w, p, level, arena, ex, objectness, deltas, conv_codes ? conv_codes[level] : nullptr));
+    uint8_t* tap = conv_codes ? conv_codes[level] : nullptr;
+    LWIT_RETURN_IF_ERROR(head_level(w, p, level, arena, ex, objectness, deltas, tap));
   }
   return Status::Ok();
 }

@@ -134,15 +134,18 @@ Status run_fpn_int8(const Int8TrunkWeights& w, uint8_t* const c[4], Arena& arena
                     const Int8Pyramid& out) {
   const ArenaScope scope(arena);
   uint8_t* merged[4];
-  for (int l = 0; l < 4; ++l) merged[l] = arena.alloc<uint8_t>(std::size_t(kFpnChannels) * out.height[l] * out.width[l]);
+  for (int l = 0; l < 4; ++l) {
+    merged[l] = arena.alloc<uint8_t>(std::size_t(kFpnChannels) * out.height[l] * out.width[l]);
+  }
   int32_t* acc = arena.alloc<int32_t>(std::size_t(kFpnChannels) * out.height[0] * out.width[0]);
   if (arena.failed()) return too_small("the FPN's merged maps");
   for (int l = 3; l >= 0; --l) {
     const int h = out.height[l], wd = out.width[l];
     const Int8ResidualCodes top{l < 3 ? merged[l + 1] : nullptr, l < 3 ? out.height[l + 1] : 0,
                                 l < 3 ? out.width[l + 1] : 0};
-    LWIT_RETURN_IF_ERROR(int8_conv_layer(w.inner[l], conv_shape(kBackboneLayerChannels[l], h, wd, kFpnChannels, 1, 1, 0),
-                                         c[l], false, l < 3 ? &top : nullptr, acc, merged[l], arena, ex));
+    const Conv2dShape inner = conv_shape(kBackboneLayerChannels[l], h, wd, kFpnChannels, 1, 1, 0);
+    LWIT_RETURN_IF_ERROR(
+        int8_conv_layer(w.inner[l], inner, c[l], false, l < 3 ? &top : nullptr, acc, merged[l], arena, ex));
     LWIT_RETURN_IF_ERROR(int8_conv_layer(w.layer[l], conv_shape(kFpnChannels, h, wd, kFpnChannels, 3, 1, 1),
                                          merged[l], false, nullptr, nullptr, out.level[l], arena, ex));
   }
