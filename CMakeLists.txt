@@ -63,7 +63,7 @@ if(LWIT_BUILD_FUZZ)
   # The kernels (runtime/kernels/) get no coverage instrumentation (fuzz/coverage_ignorelist.txt).
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined,float-cast-overflow
     -fsanitize-coverage-ignorelist=${PROJECT_SOURCE_DIR}/fuzz/coverage_ignorelist.txt
-    -fno-sanitize=vptr -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
+    -fno-sanitize=vptr -fno-sanitize-recover=all -fno-omit-frame-pointer -gline-tables-only)
   add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 

@@ -27,7 +27,8 @@ if [ ! -f "$fixtures/weights/small.lwt" ] || [ ! -f "$fixtures/policy/policy.lwt
     PYTHONPATH=converters $py -m lwit.fixtures_policy "$fixtures/policy"
 fi
 
-CC=clang CXX=clang++ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLWIT_BUILD_FUZZ=ON -DLWIT_BUILD_IO=ON \
+CC=clang CXX=clang++ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -gline-tables-only -DNDEBUG" -DLWIT_BUILD_FUZZ=ON -DLWIT_BUILD_IO=ON \
   -DLWIT_BUILD_TESTS=OFF -DLWIT_BUILD_BENCH=OFF -DLWIT_BUILD_EXAMPLES=OFF \
   -DLWIT_FUZZ_FIXTURES_DIR="$fixtures" >/dev/null
 cmake --build "$build" -j "$(nproc)" --target "${targets[@]}"
