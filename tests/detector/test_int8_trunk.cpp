@@ -1,22 +1,25 @@
-// The int8 trunk (detector/int8/int8_trunk.h) and RPN head (int8_rpn.h) against
+// The int8 trunk (detector/int8/int8_trunk.h), RPN head (int8_rpn.h) and box head
+// (int8_box_head.h: fc6 and fc7 on the simulation's RoIAlign rows) against
 // lwit.int8_reference's simulation (fixture int8_trunk_ref, lwit.fixtures.int8_trunk): on the
 // int8 model fixture and the detector fixture's normalised inputs, the u8 codes of conv1's
-// output, of C2..C5 (layer1..4), of the five FPN levels and of the RPN's 3x3 conv on each
-// level equal the simulation's BIT FOR BIT, on every int8 body this build and CPU have, at
-// 1, 2 and 3 threads. No tolerance: integer results. The head's fp32 1x1 convs on the
-// dequantised codes are the same bits on every body and thread count, and within relative
-// L2 1e-7 of torch's (identical inputs, only the float32 summation order differs; measured
-// 1.2e-9 .. 2.9e-9). Also: no heap use, the arenas' high water is the plan (kInt8TrunkArenaBytes,
-// kInt8RpnHeadArenaBytes), the pyramid stays allocated, and the binder's refusals.
+// output, of C2..C5 (layer1..4), of the five FPN levels, of the RPN's 3x3 conv on each
+// level and of fc6 and fc7 equal the simulation's BIT FOR BIT, on every int8 body this
+// build and CPU have, at 1, 2 and 3 threads. No tolerance: integer results. The RPN head's
+// fp32 1x1 convs on the dequantised codes are the same bits on every body and thread
+// count, and within relative L2 1e-7 of torch's (identical inputs, only the float32
+// summation order differs; measured 1.2e-9 .. 2.9e-9). Also: no heap use, each arena's high
+// water is its plan, the pyramid stays allocated, and the binder's refusals.
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <algorithm>
 #include <cstring>
 #include <string>
 #include <vector>
 
 #include "alloc_counter.h"
 #include "detector/anchors.h"
+#include "detector/int8/int8_box_head.h"
 #include "detector/int8/int8_rpn.h"
 #include "detector/int8/int8_trunk.h"
 #include "detector/int8/int8_trunk_plan.h"
@@ -49,6 +52,7 @@ struct Model {
   lwit::ModelFile model;
   lwit::Int8TrunkWeights trunk;
   lwit::Int8RpnWeights rpn;
+  lwit::Int8BoxHeadWeights box_head;
   Model() {
     std::string error;
     REQUIRE_MESSAGE(file.open(kInt8Model, &error), error);
@@ -58,6 +62,8 @@ struct Model {
     REQUIRE_MESSAGE(bound.ok(), bound.message);
     const lwit::Status head = lwit::bind_int8_rpn(model, trunk, &rpn);
     REQUIRE_MESSAGE(head.ok(), head.message);
+    const lwit::Status box = lwit::bind_int8_box_head(model, &box_head);
+    REQUIRE_MESSAGE(box.ok(), box.message);
   }
 };
 
@@ -220,6 +226,55 @@ TEST_CASE("the int8 trunk's and RPN conv's codes equal lwit.int8_reference's, ev
         }
         CHECK(head.objectness == first.objectness);
         CHECK(head.deltas == first.deltas);
+      }
+    }
+  }
+  REQUIRE(lwit::kernels::set_int8_isa(dispatched));
+}
+
+TEST_CASE("the int8 box head's fc6 and fc7 codes equal lwit.int8_reference's, every body, 1/2/3 threads") {
+  static lwit::ThreadPool one(1), two(2), three(3);
+  lwit::Executor* executors[] = {&one, &two, &three};
+  const Int8Isa dispatched = lwit::kernels::active_int8_isa();
+  for (const char* view : kViews) {
+    CAPTURE(view);
+    const auto features = load(kRefDir + "/" + view + "/box_features.npy");
+    const auto want6 = load(kRefDir + "/" + view + "/box_fc6.npy");
+    const auto want7 = load(kRefDir + "/" + view + "/box_fc7.npy");
+    REQUIRE(features.shape.size() == 2);
+    const int rois = int(features.shape[0]);
+    REQUIRE(features.shape[1] == lwit::kBoxHeadInputs);
+    REQUIRE(want6.numel() == int64_t(rois) * lwit::kF);
+    REQUIRE(want7.numel() == int64_t(rois) * lwit::kF);
+    const std::vector<uint8_t> expect6(want6.u8(), want6.u8() + want6.numel());
+    const std::vector<uint8_t> expect7(want7.u8(), want7.u8() + want7.numel());
+    std::vector<uint8_t> fc6(expect6.size()), fc7(expect7.size());
+    std::vector<float> hidden(expect7.size());
+    for (Int8Isa isa : bodies()) {
+      CAPTURE(lwit::kernels::int8_isa_name(isa));
+      REQUIRE(lwit::kernels::set_int8_isa(isa));
+      for (lwit::Executor* ex : executors) {
+        CAPTURE(ex->threads());
+        std::fill(fc6.begin(), fc6.end(), 0xA5);
+        std::fill(fc7.begin(), fc7.end(), 0xA5);
+        lwit_test::TestArena arena(lwit::int8_box_head_arena_bytes(rois));
+        lwit::Status st;
+        {
+          lwit_test::AllocationCounter counter;
+          st = lwit::run_int8_box_head(model().box_head, features.f32(), rois, arena.arena, *ex, fc7.data(),
+                                       hidden.data(), fc6.data());
+          CHECK(counter.count() == 0);
+        }
+        REQUIRE_MESSAGE(st.ok(), st.message);
+        CHECK(arena.arena.high_water() == lwit::int8_box_head_arena_bytes(rois));
+        CHECK(fc6 == expect6);
+        CHECK(fc7 == expect7);
+        const lwit::Int8Activation& q = model().box_head.fc7.output;
+        bool dequantised = true;
+        for (std::size_t i = 0; i < fc7.size(); ++i) {
+          dequantised = dequantised && hidden[i] == (float(fc7[i]) - float(q.zero_point)) * q.scale;
+        }
+        CHECK(dequantised);
       }
     }
   }

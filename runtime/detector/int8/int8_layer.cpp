@@ -2,6 +2,7 @@
 
 #include <cstdio>
 #include <cstring>
+#include <initializer_list>
 
 namespace lwit {
 namespace {
@@ -76,21 +77,22 @@ Int8Requant Int8Layer::requant(bool relu) const {
   return rq;
 }
 
-Status bind_int8_layer(const ModelFile& model, const char* prefix, int out_c, int in_c, int kernel,
-                       bool residual, Int8Layer* out) {
+namespace {
+
+// A layer whose weight has logical shape `shape` (out_c rows of K); kernel 0: linear.
+Status bind_layer(const ModelFile& model, const char* prefix, std::initializer_list<uint32_t> shape, int out_c,
+                  int in_c, int kernel, bool residual, Int8Layer* out) {
   char name[128];
   TensorView weight, scale, mult, shift, row_sums, bias;
   std::snprintf(name, sizeof(name), "%s.weight", prefix);
-  LWIT_RETURN_IF_ERROR(model.require(name, DType::kI8,
-                                     {uint32_t(out_c), uint32_t(in_c), uint32_t(kernel), uint32_t(kernel)},
-                                     &weight, kLayoutInt8Rows4));
+  LWIT_RETURN_IF_ERROR(model.require(name, DType::kI8, shape, &weight, kLayoutInt8Rows4));
   LWIT_RETURN_IF_ERROR(require_vector(model, name, ".scale", DType::kF32, out_c, &scale));
   LWIT_RETURN_IF_ERROR(require_vector(model, name, ".multiplier", DType::kI32, out_c, &mult));
   LWIT_RETURN_IF_ERROR(require_vector(model, name, ".shift", DType::kI32, out_c, &shift));
   LWIT_RETURN_IF_ERROR(require_vector(model, name, ".row_sums", DType::kI32, out_c, &row_sums));
   LWIT_RETURN_IF_ERROR(require_vector(model, prefix, ".bias", DType::kI32, out_c, &bias));
   *out = Int8Layer();
-  const int K = in_c * kernel * kernel;
+  const int K = kernel > 0 ? in_c * kernel * kernel : in_c;
   out->name = weight.name;
   out->weights = Int8Weights{weight.i8(), (K + 3) / 4 * 4, row_sums.i32()};
   out->weight_scale = scale.f32();
@@ -106,6 +108,20 @@ Status bind_int8_layer(const ModelFile& model, const char* prefix, int out_c, in
   LWIT_RETURN_IF_ERROR(bind_activation(model, name, &out->output));
   LWIT_RETURN_IF_ERROR(bind_residual(model, prefix, residual, out));
   return check_row_sums(*out, K);
+}
+
+}  // namespace
+
+Status bind_int8_layer(const ModelFile& model, const char* prefix, int out_c, int in_c, int kernel,
+                       bool residual, Int8Layer* out) {
+  return bind_layer(model, prefix, {uint32_t(out_c), uint32_t(in_c), uint32_t(kernel), uint32_t(kernel)}, out_c,
+                    in_c, kernel, residual, out);
+}
+
+Status bind_int8_linear(const ModelFile& model, const char* prefix, int out_features, int in_features,
+                        Int8Layer* out) {
+  return bind_layer(model, prefix, {uint32_t(out_features), uint32_t(in_features)}, out_features, in_features, 0,
+                    false, out);
 }
 
 Status check_int8_link(const Int8Layer& a, const Int8Layer& b, Int8Link link) {

@@ -33,7 +33,7 @@ struct Int8Layer {
   Int8Activation res_input;
   const int32_t* res_multiplier = nullptr;  // [out_c]
   const int32_t* res_shift = nullptr;       // [out_c]
-  int out_c = 0, in_c = 0, kernel_h = 0, kernel_w = 0;
+  int out_c = 0, in_c = 0, kernel_h = 0, kernel_w = 0;  // kernel 0: a linear layer (in_c = K)
 
   // The kernels' epilogue: bias, zero points, requantisation; relu clamps at the output
   // zero point (real 0).
@@ -47,6 +47,11 @@ struct Int8Layer {
 // weights. The error names the missing, mis-shaped or inconsistent tensor.
 Status bind_int8_layer(const ModelFile& model, const char* prefix, int out_c, int in_c, int kernel,
                        bool residual, Int8Layer* out);
+
+// A fully-connected layer: `<prefix>.weight` i8 [out_features, in_features] in layout 4 and
+// the same tensors as bind_int8_layer (no residual).
+Status bind_int8_linear(const ModelFile& model, const char* prefix, int out_features, int in_features,
+                        Int8Layer* out);
 
 // Which activation of `b` must be the one `a` writes: b's input, b's residual, or b's own
 // output (layers that write one shared tensor, the FPN's four layer convs).

@@ -88,6 +88,15 @@ void int8_quantize(const float* x, long count, const Int8Activation& a, uint8_t*
   });
 }
 
+void int8_dequantize(const uint8_t* codes, long count, const Int8Activation& a, float* out, Executor& ex) {
+  constexpr long kChunk = 4096;
+  const float zp = float(a.zero_point), scale = a.scale;
+  parallel_for(ex, (count + kChunk - 1) / kChunk, 1, [&](int64_t begin, int64_t end) {
+    const long stop = end * kChunk < count ? long(end) * kChunk : count;
+    for (long i = long(begin) * kChunk; i < stop; ++i) out[i] = (float(codes[i]) - zp) * scale;
+  });
+}
+
 void int8_max_pool(int channels, int in_h, int in_w, int kernel, int stride, int pad, const uint8_t* input,
                    uint8_t* output, Executor& ex) {
   const int oh = pool_out_size(in_h, kernel, stride, pad), ow = pool_out_size(in_w, kernel, stride, pad);

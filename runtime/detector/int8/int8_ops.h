@@ -34,6 +34,10 @@ Status int8_conv_layer(const Int8Layer& l, const Conv2dShape& shape, const uint8
 // int8_layers.Activation.quantize computes (NaN gives 0).
 void int8_quantize(const float* x, long count, const Int8Activation& a, uint8_t* codes, Executor& executor);
 
+// out = (float(code) - float(a.zero_point)) * a.scale in float32: what
+// int8_layers.Activation.dequantize computes.
+void int8_dequantize(const uint8_t* codes, long count, const Int8Activation& a, float* out, Executor& executor);
+
 // F.max_pool2d(kernel, stride, pad) of u8 codes [channels, in_h, in_w] (padding never wins).
 void int8_max_pool(int channels, int in_h, int in_w, int kernel, int stride, int pad, const uint8_t* input,
                    uint8_t* output, Executor& executor);

@@ -7,16 +7,6 @@
 namespace lwit {
 namespace {
 
-// (code - zero point) * scale in float32: int8_layers.Activation.dequantize.
-void dequantize(const uint8_t* codes, long count, const Int8Activation& a, float* out, Executor& ex) {
-  constexpr long kChunk = 4096;
-  const float zp = float(a.zero_point), scale = a.scale;
-  parallel_for(ex, (count + kChunk - 1) / kChunk, 1, [&](int64_t begin, int64_t end) {
-    const long stop = end * kChunk < count ? long(end) * kChunk : count;
-    for (long i = long(begin) * kChunk; i < stop; ++i) out[i] = (float(codes[i]) - zp) * scale;
-  });
-}
-
 Status head_level(const Int8RpnWeights& w, const Int8Pyramid& p, int level, Arena& arena, Executor& ex,
                   float* objectness, float (*deltas)[4], uint8_t* tap) {
   const int h = p.height[level], wd = p.width[level];
@@ -38,7 +28,7 @@ Status head_level(const Int8RpnWeights& w, const Int8Pyramid& p, int level, Aren
   LWIT_RETURN_IF_ERROR(int8_conv_layer(w.conv, conv_shape(kFpnChannels, h, wd, kFpnChannels, 3, 1, 1), p.level[level],
                                        true, nullptr, nullptr, codes, scratch, ex));
   if (tap) std::memcpy(tap, codes, kFpnChannels * cells);
-  dequantize(codes, long(kFpnChannels * cells), w.conv.output, t, ex);
+  int8_dequantize(codes, long(kFpnChannels * cells), w.conv.output, t, ex);
   return rpn_predict_level(w.cls_logits, w.bbox_pred, level, h, wd, t, cls, box, scratch, ex, objectness, deltas);
 }
 
