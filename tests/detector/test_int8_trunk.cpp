@@ -1,9 +1,10 @@
-// The int8 trunk (detector/int8/int8_trunk.h), RPN head (int8_rpn.h) and box head
-// (int8_box_head.h: fc6 and fc7 on the simulation's RoIAlign rows) against
-// lwit.int8_reference's simulation (fixture int8_trunk_ref, lwit.fixtures.int8_trunk): on the
-// int8 model fixture and the detector fixture's normalised inputs, the u8 codes of conv1's
-// output, of C2..C5 (layer1..4), of the five FPN levels, of the RPN's 3x3 conv on each
-// level and of fc6 and fc7 equal the simulation's BIT FOR BIT, on every int8 body this
+// The int8 detector's stages in the runtime (detector/int8/) against lwit.int8_reference's
+// simulation (fixture int8_trunk_ref, lwit.fixtures.int8_trunk) on the int8 model fixture
+// and the detector fixture's normalised inputs: the trunk (int8_trunk.h: the u8 codes of
+// conv1's output, C2..C5 and the five FPN levels), the RPN head (int8_rpn.h: its 3x3 conv's
+// codes on each level), the box head (int8_box_head.h: fc6 and fc7 on the simulation's
+// RoIAlign rows) and the mask head (int8_mask_head.h: the fourth conv and conv5_mask on the
+// simulation's mask RoIAlign rows) equal the simulation BIT FOR BIT, on every int8 body this
 // build and CPU have, at 1, 2 and 3 threads. No tolerance: integer results. The RPN head's
 // fp32 1x1 convs on the dequantised codes are the same bits on every body and thread
 // count, and within relative L2 1e-7 of torch's (identical inputs, only the float32
@@ -11,8 +12,8 @@
 // water is its plan, the pyramid stays allocated, and the binder's refusals.
 #include <doctest/doctest.h>
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -20,6 +21,7 @@
 #include "alloc_counter.h"
 #include "detector/anchors.h"
 #include "detector/int8/int8_box_head.h"
+#include "detector/int8/int8_mask_head.h"
 #include "detector/int8/int8_rpn.h"
 #include "detector/int8/int8_trunk.h"
 #include "detector/int8/int8_trunk_plan.h"
@@ -53,6 +55,7 @@ struct Model {
   lwit::Int8TrunkWeights trunk;
   lwit::Int8RpnWeights rpn;
   lwit::Int8BoxHeadWeights box_head;
+  lwit::Int8MaskHeadWeights mask_head;
   Model() {
     std::string error;
     REQUIRE_MESSAGE(file.open(kInt8Model, &error), error);
@@ -64,6 +67,8 @@ struct Model {
     REQUIRE_MESSAGE(head.ok(), head.message);
     const lwit::Status box = lwit::bind_int8_box_head(model, &box_head);
     REQUIRE_MESSAGE(box.ok(), box.message);
+    const lwit::Status mask = lwit::bind_int8_mask_head(model, &mask_head);
+    REQUIRE_MESSAGE(mask.ok(), mask.message);
   }
 };
 
@@ -190,12 +195,27 @@ std::vector<Int8Isa> bodies() {
   return v;
 }
 
-}  // namespace
-
-TEST_CASE("the int8 trunk's and RPN conv's codes equal lwit.int8_reference's, every body, 1/2/3 threads") {
+// Runs check(executor) on every int8 body at 1, 2 and 3 threads, then restores the
+// dispatched body.
+template <typename F>
+void on_every_body(F&& check) {
   static lwit::ThreadPool one(1), two(2), three(3);
   lwit::Executor* executors[] = {&one, &two, &three};
   const Int8Isa dispatched = lwit::kernels::active_int8_isa();
+  for (Int8Isa isa : bodies()) {
+    CAPTURE(lwit::kernels::int8_isa_name(isa));
+    REQUIRE(lwit::kernels::set_int8_isa(isa));
+    for (lwit::Executor* ex : executors) {
+      CAPTURE(ex->threads());
+      check(*ex);
+    }
+  }
+  REQUIRE(lwit::kernels::set_int8_isa(dispatched));
+}
+
+}  // namespace
+
+TEST_CASE("the int8 trunk's and RPN conv's codes equal lwit.int8_reference's, every body, 1/2/3 threads") {
   for (const char* view : kViews) {
     CAPTURE(view);
     const auto input = load(kRefDir + "/" + view + "/input.npy");
@@ -205,37 +225,28 @@ TEST_CASE("the int8 trunk's and RPN conv's codes equal lwit.int8_reference's, ev
     reference_head(view, &want_objectness, &want_deltas);
     HeadOutputs head, first;
     bool have_first = false;
-    for (Int8Isa isa : bodies()) {
-      CAPTURE(lwit::kernels::int8_isa_name(isa));
-      REQUIRE(lwit::kernels::set_int8_isa(isa));
-      for (lwit::Executor* ex : executors) {
-        CAPTURE(ex->threads());
-        for (Tap& t : taps) std::memset(t.got.data(), 0xA5, t.got.size());
-        run(input.f32(), *ex, taps, &head);
-        check_equal(taps);
-        // The fp32 1x1 convs: the same bits on every body and thread count (their input
-        // codes are), and close to torch's.
-        if (!have_first) {
-          first = head;
-          have_first = true;
-          const double e_obj = relative_l2(head.objectness, want_objectness);
-          const double e_del = relative_l2(head.deltas, want_deltas);
-          MESSAGE(std::string(view) << ": RPN objectness rel L2 " << e_obj << ", deltas rel L2 " << e_del);
-          CHECK(e_obj < 1e-7);
-          CHECK(e_del < 1e-7);
-        }
-        CHECK(head.objectness == first.objectness);
-        CHECK(head.deltas == first.deltas);
+    on_every_body([&](lwit::Executor& ex) {
+      for (Tap& t : taps) std::memset(t.got.data(), 0xA5, t.got.size());
+      run(input.f32(), ex, taps, &head);
+      check_equal(taps);
+      // The fp32 1x1 convs: the same bits on every body and thread count (their input
+      // codes are), and close to torch's.
+      if (!have_first) {
+        first = head;
+        have_first = true;
+        const double e_obj = relative_l2(head.objectness, want_objectness);
+        const double e_del = relative_l2(head.deltas, want_deltas);
+        MESSAGE(std::string(view) << ": RPN objectness rel L2 " << e_obj << ", deltas rel L2 " << e_del);
+        CHECK(e_obj < 1e-7);
+        CHECK(e_del < 1e-7);
       }
-    }
+      CHECK(head.objectness == first.objectness);
+      CHECK(head.deltas == first.deltas);
+    });
   }
-  REQUIRE(lwit::kernels::set_int8_isa(dispatched));
 }
 
 TEST_CASE("the int8 box head's fc6 and fc7 codes equal lwit.int8_reference's, every body, 1/2/3 threads") {
-  static lwit::ThreadPool one(1), two(2), three(3);
-  lwit::Executor* executors[] = {&one, &two, &three};
-  const Int8Isa dispatched = lwit::kernels::active_int8_isa();
   for (const char* view : kViews) {
     CAPTURE(view);
     const auto features = load(kRefDir + "/" + view + "/box_features.npy");
@@ -250,35 +261,61 @@ TEST_CASE("the int8 box head's fc6 and fc7 codes equal lwit.int8_reference's, ev
     const std::vector<uint8_t> expect7(want7.u8(), want7.u8() + want7.numel());
     std::vector<uint8_t> fc6(expect6.size()), fc7(expect7.size());
     std::vector<float> hidden(expect7.size());
-    for (Int8Isa isa : bodies()) {
-      CAPTURE(lwit::kernels::int8_isa_name(isa));
-      REQUIRE(lwit::kernels::set_int8_isa(isa));
-      for (lwit::Executor* ex : executors) {
-        CAPTURE(ex->threads());
-        std::fill(fc6.begin(), fc6.end(), 0xA5);
-        std::fill(fc7.begin(), fc7.end(), 0xA5);
-        lwit_test::TestArena arena(lwit::int8_box_head_arena_bytes(rois));
-        lwit::Status st;
-        {
-          lwit_test::AllocationCounter counter;
-          st = lwit::run_int8_box_head(model().box_head, features.f32(), rois, arena.arena, *ex, fc7.data(),
-                                       hidden.data(), fc6.data());
-          CHECK(counter.count() == 0);
-        }
-        REQUIRE_MESSAGE(st.ok(), st.message);
-        CHECK(arena.arena.high_water() == lwit::int8_box_head_arena_bytes(rois));
-        CHECK(fc6 == expect6);
-        CHECK(fc7 == expect7);
-        const lwit::Int8Activation& q = model().box_head.fc7.output;
-        bool dequantised = true;
-        for (std::size_t i = 0; i < fc7.size(); ++i) {
-          dequantised = dequantised && hidden[i] == (float(fc7[i]) - float(q.zero_point)) * q.scale;
-        }
-        CHECK(dequantised);
+    on_every_body([&](lwit::Executor& ex) {
+      std::fill(fc6.begin(), fc6.end(), 0xA5);
+      std::fill(fc7.begin(), fc7.end(), 0xA5);
+      lwit_test::TestArena arena(lwit::int8_box_head_arena_bytes(rois));
+      lwit::Status st;
+      {
+        lwit_test::AllocationCounter counter;
+        st = lwit::run_int8_box_head(model().box_head, features.f32(), rois, arena.arena, ex, fc7.data(),
+                                     hidden.data(), fc6.data());
+        CHECK(counter.count() == 0);
       }
-    }
+      REQUIRE_MESSAGE(st.ok(), st.message);
+      CHECK(arena.arena.high_water() == lwit::int8_box_head_arena_bytes(rois));
+      CHECK(fc6 == expect6);
+      CHECK(fc7 == expect7);
+      const lwit::Int8Activation& q = model().box_head.fc7.output;
+      bool dequantised = true;
+      for (std::size_t i = 0; i < fc7.size(); ++i) {
+        dequantised = dequantised && hidden[i] == (float(fc7[i]) - float(q.zero_point)) * q.scale;
+      }
+      CHECK(dequantised);
+    });
   }
-  REQUIRE(lwit::kernels::set_int8_isa(dispatched));
+}
+
+TEST_CASE("the int8 mask head's fourth conv and conv5_mask codes equal lwit.int8_reference's, every body") {
+  for (const char* view : kViews) {
+    CAPTURE(view);
+    const auto features = load(kRefDir + "/" + view + "/mask_features.npy");
+    const auto want_fcn = load(kRefDir + "/" + view + "/mask_fcn.npy");
+    const auto want_deconv = load(kRefDir + "/" + view + "/mask_deconv.npy");
+    REQUIRE(features.shape.size() == 4);
+    const int rois = int(features.shape[0]);
+    REQUIRE(features.shape == std::vector<int64_t>{rois, lwit::kFpnChannels, lwit::kMaskPool, lwit::kMaskPool});
+    REQUIRE(want_deconv.shape == std::vector<int64_t>{rois, lwit::kFpnChannels, lwit::kMaskSide, lwit::kMaskSide});
+    const std::vector<uint8_t> expect_fcn(want_fcn.u8(), want_fcn.u8() + want_fcn.numel());
+    const std::vector<uint8_t> expect_deconv(want_deconv.u8(), want_deconv.u8() + want_deconv.numel());
+    std::vector<uint8_t> fcn(expect_fcn.size()), deconv(expect_deconv.size());
+    on_every_body([&](lwit::Executor& ex) {
+      std::fill(fcn.begin(), fcn.end(), 0xA5);
+      std::fill(deconv.begin(), deconv.end(), 0xA5);
+      lwit_test::TestArena arena(lwit::kInt8MaskHeadArenaBytes);
+      lwit::Status st;
+      {
+        lwit_test::AllocationCounter counter;
+        st = lwit::run_int8_mask_head(model().mask_head, features.f32(), rois, arena.arena, ex, deconv.data(),
+                                      fcn.data());
+        CHECK(counter.count() == 0);
+      }
+      REQUIRE_MESSAGE(st.ok(), st.message);
+      CHECK(arena.arena.high_water() == lwit::kInt8MaskHeadArenaBytes);
+      CHECK(fcn == expect_fcn);
+      CHECK(deconv == expect_deconv);
+    });
+  }
 }
 
 TEST_CASE("the int8 trunk's workspace is within the fp32 trunk's") {

@@ -118,6 +118,10 @@ Status bind_int8_layer(const ModelFile& model, const char* prefix, int out_c, in
                     in_c, kernel, residual, out);
 }
 
+Status bind_int8_deconv2x2(const ModelFile& model, const char* prefix, int out_c, int in_c, Int8Layer* out) {
+  return bind_layer(model, prefix, {uint32_t(out_c), 2, 2, uint32_t(in_c)}, out_c, in_c, 2, false, out);
+}
+
 Status bind_int8_linear(const ModelFile& model, const char* prefix, int out_features, int in_features,
                         Int8Layer* out) {
   return bind_layer(model, prefix, {uint32_t(out_features), uint32_t(in_features)}, out_features, in_features, 0,

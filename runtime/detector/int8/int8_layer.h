@@ -53,6 +53,11 @@ Status bind_int8_layer(const ModelFile& model, const char* prefix, int out_c, in
 Status bind_int8_linear(const ModelFile& model, const char* prefix, int out_features, int in_features,
                         Int8Layer* out);
 
+// A 2x2 stride-2 deconvolution: `<prefix>.weight` i8 [out_c, 2, 2, in_c] in layout 4 (row o
+// holds the taps (dy, dx) of in_c weights each, FORMAT.md) and the same tensors as
+// bind_int8_layer (no residual).
+Status bind_int8_deconv2x2(const ModelFile& model, const char* prefix, int out_c, int in_c, Int8Layer* out);
+
 // Which activation of `b` must be the one `a` writes: b's input, b's residual, or b's own
 // output (layers that write one shared tensor, the FPN's four layer convs).
 enum class Int8Link { kInput, kResidual, kOutput };
