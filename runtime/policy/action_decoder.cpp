@@ -13,14 +13,10 @@ void action_decoder_instruction(const PolicyWeights& w, const float* s, PolicyEp
        false, executor);
 }
 
-Status action_decoder_step(const PolicyWeights& w, const float* v_t, const float* q_a,
-                           const float* q_o, PolicyEpisodeState& state, float* p_action,
-                           Arena& scratch, Executor& executor) {
-  const ArenaScope scope(scratch);
-  float* gates = scratch.alloc<float>(4 * kD);
-  if (gates == nullptr) {
-    return Status::Error(StatusCode::kWorkspaceTooSmall, "action decoder: workspace too small");
-  }
+void action_decoder_step(const PolicyWeights& w, const float* v_t, const float* q_a,
+                         const float* q_o, PolicyEpisodeState& state, float* p_action,
+                         ActionDecoderScratch* scratch, Executor& executor) {
+  float* gates = scratch->gates;
   const PolicyWeights::Lstm& l = w.adec_lstm;
   const int ld = kActionDecoderInput;
   gemv(4 * kD, kD, l.w_hh, kD, state.adec_h, l.b_hh, gates, false, executor);
@@ -31,7 +27,6 @@ Status action_decoder_step(const PolicyWeights& w, const float* v_t, const float
   lstm_pointwise(gates, l.b_ih, state.adec_c, state.adec_h, state.adec_c, kD);
   gemv(kActions, kD, w.adec_out.weight, kD, state.adec_h, w.adec_out.bias, p_action, false, executor);
   softmax(p_action, kActions, p_action);
-  return Status::Ok();
 }
 
 }  // namespace lwit

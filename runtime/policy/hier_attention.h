@@ -21,13 +21,12 @@ struct ProjectedViews {
   const float* scores[kK];   // rho^k_n (the caller's detections)
 };
 
-// hier_attention's scratch, carved for it by the caller (Policy::step: at the start of the
-// stages' reserved scratch), so that the stage cannot fail.
+// hier_attention's scratch, carved for it by its caller (Policy::step's plan), so that the
+// stage cannot fail.
 struct HierAttentionScratch {
   float alpha[kN];          // one view's attention weights
   float per_view[kK][kD];   // v^k
 };
-constexpr std::size_t kHierAttentionScratchBytes = sizeof(HierAttentionScratch);
 
 // W_s^k s (into state.instr_view_keys) and W_g s (state.instr_gate_key), once per instruction.
 void hier_attention_keys(const PolicyWeights& w, const float* s, PolicyEpisodeState& state,

@@ -25,24 +25,16 @@ void layer_step(const PolicyWeights::Lstm& l, int input, int active, const float
 
 }  // namespace
 
-Status encode_sequences(const PolicyWeights& w, const PolicyWeights::Lstm* layers,
-                        const int32_t* const* ids, const int* counts, int n, float* out,
-                        Arena& scratch, Executor& executor) {
-  if (n < 1 || n > kMaxSequences) {
-    return Status::Error(StatusCode::kInvalidArgument, "language encoder: %d sequences (1..%d)", n,
-                         kMaxSequences);
-  }
-  const ArenaScope scope(scratch);
-  float* h0 = scratch.alloc<float>(kMaxSequences * kD);
-  float* c0 = scratch.alloc<float>(kMaxSequences * kD);
-  float* h1 = scratch.alloc<float>(kMaxSequences * kD);
-  float* c1 = scratch.alloc<float>(kMaxSequences * kD);
-  float* x = scratch.alloc<float>(kMaxSequences * kE);
-  float* gates = scratch.alloc<float>(kMaxSequences * 4 * kD);
-  float* gates_ih = scratch.alloc<float>(kMaxSequences * 4 * kD);
-  if (scratch.failed()) {
-    return Status::Error(StatusCode::kWorkspaceTooSmall, "language encoder: workspace too small");
-  }
+void encode_sequences(const PolicyWeights& w, const PolicyWeights::Lstm* layers,
+                      const int32_t* const* ids, const int* counts, int n, float* out,
+                      LanguageEncoderScratch* scratch, Executor& executor) {
+  float* h0 = scratch->h0;
+  float* c0 = scratch->c0;
+  float* h1 = scratch->h1;
+  float* c1 = scratch->c1;
+  float* x = scratch->x;
+  float* gates = scratch->gates;
+  float* gates_ih = scratch->gates_ih;
   std::memset(h0, 0, sizeof(float) * n * kD);
   std::memset(c0, 0, sizeof(float) * n * kD);
   std::memset(h1, 0, sizeof(float) * n * kD);
@@ -58,7 +50,7 @@ Status encode_sequences(const PolicyWeights& w, const PolicyWeights::Lstm* layer
       order[j - 1] = t;
     }
   }
-  const int longest = counts[order[0]];
+  const int longest = n > 0 ? counts[order[0]] : 0;
   for (int t = 0; t < longest; ++t) {
     int active = 0;
     while (active < n && counts[order[active]] > t) ++active;
@@ -70,7 +62,6 @@ Status encode_sequences(const PolicyWeights& w, const PolicyWeights::Lstm* layer
     layer_step(layers[1], kD, active, h0, h1, c1, gates, gates_ih, executor);
   }
   for (int i = 0; i < n; ++i) std::memcpy(out + order[i] * kD, h1 + i * kD, kD * sizeof(float));
-  return Status::Ok();
 }
 
 }  // namespace lwit

@@ -7,7 +7,6 @@
 
 #include <cstdint>
 
-#include "core/arena.h"
 #include "lwit/executor.h"
 #include "lwit/policy.h"
 
@@ -15,16 +14,23 @@ namespace lwit {
 
 constexpr int kMaxSequences = kLMax;
 
-// Bytes of scratch encode_sequences() takes from the arena (released before it returns).
-constexpr std::size_t kLanguageEncoderScratchBytes =
-    (4 * kMaxSequences * kD + kMaxSequences * kE + 2 * kMaxSequences * 4 * kD) * sizeof(float) +
-    7 * kAlignment;
+// encode_sequences' scratch, carved for it by its caller (begin_episode's plan), so that the
+// stage cannot fail: both layers' states, one position's embeddings and the gates.
+struct LanguageEncoderScratch {
+  alignas(kAlignment) float h0[kMaxSequences * kD];
+  alignas(kAlignment) float c0[kMaxSequences * kD];
+  alignas(kAlignment) float h1[kMaxSequences * kD];
+  alignas(kAlignment) float c1[kMaxSequences * kD];
+  alignas(kAlignment) float x[kMaxSequences * kE];
+  alignas(kAlignment) float gates[kMaxSequences * 4 * kD];
+  alignas(kAlignment) float gates_ih[kMaxSequences * 4 * kD];
+};
 
-// out[i * kD ..] = encoder(ids[i][0..counts[i])) for i < n (1 <= n <= kMaxSequences,
-// counts >= 1, ids valid vocabulary indices). kWorkspaceTooSmall when the arena has less
-// than kLanguageEncoderScratchBytes, kInvalidArgument for n out of range.
-Status encode_sequences(const PolicyWeights& w, const PolicyWeights::Lstm* layers,
-                        const int32_t* const* ids, const int* counts, int n, float* out,
-                        Arena& scratch, Executor& executor);
+// out[i * kD ..] = encoder(ids[i][0..counts[i])) for i < n. The caller guarantees
+// 1 <= n <= kMaxSequences, counts >= 1 and valid vocabulary indices (begin_episode checks
+// the texts and the instruction count first).
+void encode_sequences(const PolicyWeights& w, const PolicyWeights::Lstm* layers,
+                      const int32_t* const* ids, const int* counts, int n, float* out,
+                      LanguageEncoderScratch* scratch, Executor& executor);
 
 }  // namespace lwit

@@ -17,12 +17,13 @@
 #include "policy/instruction_decoder.h"
 #include "policy/language_encoder.h"
 #include "policy/mask_decoder.h"
+#include "policy/policy_plan.h"
 #include "policy/tokenizer.h"
 
 namespace lwit {
 namespace {
 
-constexpr int kIdsPerText = kTMax + 1;  // tokens + <<goal>>
+using policy_plan::kIdsPerText;
 
 // The caller's detections (step_detections) may hold anything: refuses what would give
 // non-finite or meaningless probabilities (detector outputs are always within these).
@@ -62,23 +63,52 @@ Status check_views(const ViewDetections* views) {
   return Status::Ok();
 }
 
-// What begin_episode() and step() take from the workspace (every allocation may lose up to
-// kAlignment bytes to alignment), checked against the public constant.
-constexpr std::size_t kAligned = kAlignment;
-constexpr std::size_t kBeginBytes =
-    (kMaxWordBytes + kAligned) + ((kLMax + 1) * kIdsPerText * sizeof(int32_t) + kAligned) +
-    ((kLMax + 1) * kD * sizeof(float) + kAligned) + kLanguageEncoderScratchBytes;
-constexpr std::size_t kMaskStageBytes = kMaskDecoderScratchBytes + gemm_scratch_bytes();
-constexpr std::size_t kStageBytes =
-    kMaskStageBytes > gemm_scratch_bytes() ? kMaskStageBytes : gemm_scratch_bytes();
-constexpr std::size_t kStepBytes = kK * (kN * kD * sizeof(float) + kAligned) +
-                                   (kK * kN * kF * sizeof(float) + kAligned) +
-                                   (4 * kD + kNA + kNO + kD) * sizeof(float) + 4 * kAligned +
-                                   kStageBytes + kAligned;
-static_assert(kBeginBytes <= kPolicyWorkspaceBytes, "kPolicyWorkspaceBytes too small for begin_episode");
-static_assert(kStepBytes <= kPolicyWorkspaceBytes, "kPolicyWorkspaceBytes too small for step");
-static_assert(kHierAttentionScratchBytes <= kStageBytes && kActionDecoderScratchBytes <= kStageBytes,
-              "the per-timestep stages fit in the reserved scratch");
+static_assert(kPolicyWorkspaceBytes == policy_plan::kRequired,
+              "lwit/policy.h: kPolicyWorkspaceBytes must be policy_plan::kRequired");
+
+// The next row of a plan's table, from the call's arena (nullptr, and the arena failed(),
+// when the workspace is too small).
+template <typename T, std::size_t N>
+T* take(Arena& arena, const stage_plan::Row (&rows)[N], int row) {
+  return static_cast<T*>(arena.alloc_bytes(rows[row].bytes));
+}
+
+// An arena over one stage's row of the step's stages (it cannot exceed its plan).
+Arena stage_arena(uint8_t* stages, int row) {
+  using policy_plan::stages::kRow;
+  return Arena(stages + stage_plan::offset(kRow, row), kRow[row].bytes);
+}
+
+// Where a typed stage's scratch lives in the step's stages row.
+template <typename T>
+T* stage_scratch(uint8_t* stages, int row) {
+  return ::new (stages + stage_plan::offset(policy_plan::stages::kRow, row)) T;
+}
+
+// v^k_n = ReLU(vis_proj(f^k_n)) of the valid detections of all views, back to back so that
+// one product projects them all, as W . F^T (feature-major: the weight matrix streams
+// through the GEMM while the detections are the packed operand).
+Status project_views(const PolicyWeights& w, const ViewDetections* views, float* features,
+                     float* projected_t, Arena& scratch, Executor& executor, ProjectedViews* out) {
+  int total = 0;
+  for (int k = 0; k < kK; ++k) {
+    out->first[k] = total;
+    out->count[k] = views[k].count;
+    out->scores[k] = views[k].scores;
+    std::memcpy(features + static_cast<std::size_t>(total) * kF, &views[k].features[0][0],
+                sizeof(float) * kF * views[k].count);
+    total += views[k].count;
+  }
+  out->features_t = projected_t;
+  out->columns = total;
+  if (total == 0) return Status::Ok();
+  GemmEpilogue relu_bias;
+  relu_bias.bias = w.vis_proj.bias;
+  relu_bias.bias_axis = BiasAxis::kPerRow;
+  relu_bias.relu = true;
+  return gemm(kD, total, kF, w.vis_proj.weight, kF, features, kF, true, projected_t, total,
+              relu_bias, scratch, executor);
+}
 
 Status workspace_too_small(const char* what, std::size_t bytes) {
   return Status::Error(StatusCode::kWorkspaceTooSmall,
@@ -111,12 +141,15 @@ Status Policy::begin_episode(const char* goal, const char* const* instructions, 
   }
 
   // Everything below works in scratch; state_ is written only once all of it succeeded.
+  namespace plan = policy_plan::begin;
   Arena arena(workspace, workspace_bytes);
-  char* lower = arena.alloc<char>(longest_word_ > 0 ? longest_word_ : 1);
-  int32_t* ids = arena.alloc<int32_t>((count + 1) * kIdsPerText);  // goal first
+  char* lower = take<char>(arena, plan::kRow, plan::kLower);
+  int32_t* ids = take<int32_t>(arena, plan::kRow, plan::kIds);        // goal first
   int id_count[kLMax + 1];
-  float* encoded = arena.alloc<float>((count + 1) * kD);           // h_G, s_0..s_{L-1}
+  float* encoded = take<float>(arena, plan::kRow, plan::kEncoded);    // h_G, s_0..s_{L-1}
+  void* encoder_at = take<void>(arena, plan::kRow, plan::kEncoder);
   if (arena.failed()) return workspace_too_small("begin_episode", workspace_bytes);
+  LanguageEncoderScratch* encoder = ::new (encoder_at) LanguageEncoderScratch;
 
   const VocabSpecials specials = find_vocab_specials(*model_);
   UnknownWords unknown;
@@ -131,10 +164,9 @@ Status Policy::begin_episode(const char* goal, const char* const* instructions, 
   }
   const int32_t* sequences[kLMax + 1];
   for (int i = 0; i <= count; ++i) sequences[i] = ids + i * kIdsPerText;
-  LWIT_RETURN_IF_ERROR(encode_sequences(weights_, weights_.enc_goal, sequences, id_count, 1,
-                                        encoded, arena, executor));
-  LWIT_RETURN_IF_ERROR(encode_sequences(weights_, weights_.enc_instr, sequences + 1, id_count + 1,
-                                        count, encoded + kD, arena, executor));
+  encode_sequences(weights_, weights_.enc_goal, sequences, id_count, 1, encoded, encoder, executor);
+  encode_sequences(weights_, weights_.enc_instr, sequences + 1, id_count + 1, count, encoded + kD,
+                   encoder, executor);
 
   // Commit.
   std::memset(&state_, 0, sizeof(state_));
@@ -157,49 +189,21 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
   if (state_.done) return Status::Error(StatusCode::kEpisodeDone, "policy step: the episode is done");
   LWIT_RETURN_IF_ERROR(check_views(views));
 
+  namespace plan = policy_plan::step;
+  namespace stages = policy_plan::stages;
   Arena arena(workspace, workspace_bytes);
-  float* gates = arena.alloc<float>(4 * kD);
-  float* q_a = arena.alloc<float>(kNA);
-  float* q_o = arena.alloc<float>(kNO);
-  float* v_t = arena.alloc<float>(kD);
-  // The valid detections of all views back to back, so that one product projects them all.
-  int total = 0;
-  for (int k = 0; k < kK; ++k) total += views[k].count;
-  float* features = arena.alloc<float>(total > 0 ? static_cast<std::size_t>(total) * kF : 1);
-  float* projected_t = arena.alloc<float>(total > 0 ? static_cast<std::size_t>(total) * kD : 1);
+  float* gates = take<float>(arena, plan::kRow, plan::kGates);
+  float* q_a = take<float>(arena, plan::kRow, plan::kQa);
+  float* q_o = take<float>(arena, plan::kRow, plan::kQo);
+  float* v_t = take<float>(arena, plan::kRow, plan::kVt);
+  float* features = take<float>(arena, plan::kRow, plan::kFeatures);
+  float* projected_t = take<float>(arena, plan::kRow, plan::kProjected);
+  uint8_t* stage_bytes = take<uint8_t>(arena, plan::kRow, plan::kStages);
+  if (arena.failed()) return workspace_too_small("step", workspace_bytes);
   ProjectedViews projected;
-  projected.features_t = projected_t;
-  projected.columns = total;
-  for (int k = 0, column = 0; k < kK; ++k) {
-    projected.first[k] = column;
-    projected.count[k] = views[k].count;
-    projected.scores[k] = views[k].scores;
-    column += views[k].count;
-  }
-  // The projection and the per-timestep stages take their scratch after this mark; reserve
-  // the most they need.
-  const std::size_t stages = arena.mark();
-  void* stage_scratch = arena.alloc_bytes(kStageBytes);
-  if (stage_scratch == nullptr) {
-    return workspace_too_small("step", workspace_bytes);
-  }
-  arena.release(stages);
-
-  // v^k_n = ReLU(vis_proj(f^k_n)), once per set of detections, as W . F^T (feature-major:
-  // the weight matrix streams through the GEMM while the detections are the packed operand).
-  GemmEpilogue relu_bias;
-  relu_bias.bias = weights_.vis_proj.bias;
-  relu_bias.bias_axis = BiasAxis::kPerRow;
-  relu_bias.relu = true;
-  if (total > 0) {
-    for (int k = 0, row = 0; k < kK; ++k) {
-      std::memcpy(features + static_cast<std::size_t>(row) * kF, &views[k].features[0][0],
-                  sizeof(float) * kF * views[k].count);
-      row += views[k].count;
-    }
-    LWIT_RETURN_IF_ERROR(gemm(kD, total, kF, weights_.vis_proj.weight, kF, features, kF, true,
-                              projected_t, total, relu_bias, arena, executor));
-  }
+  Arena projection = stage_arena(stage_bytes, stages::kProjection);
+  LWIT_RETURN_IF_ERROR(project_views(weights_, views, features, projected_t, projection, executor,
+                                     &projected));
 
   result->done = false;
   result->action = -1;
@@ -219,20 +223,23 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
     instruction_decoder_step(weights_, *tables_, s, state_, rec.p_instr_action,
                              rec.p_instr_object, gates, executor);
     substitute_nav(weights_, rec.p_instr_action, rec.p_instr_object, state_.prev_instr_action, q_a, q_o);
-    // The stages' scratch was reserved above: hier_attention's is carved at its start, and
-    // the other stages' checks never fire after the episode state has started to change.
-    hier_attention(projected, state_, v_t, rec.view_gate, ::new (stage_scratch) HierAttentionScratch);
-    LWIT_RETURN_IF_ERROR(
-        action_decoder_step(weights_, v_t, q_a, q_o, state_, rec.p_action, arena, executor));
+    // The stages' scratch was taken above, each stage's in its row of the plan, so the mask
+    // decoder's workspace check never fires after the episode state has started to change.
+    hier_attention(projected, state_, v_t, rec.view_gate,
+                   stage_scratch<HierAttentionScratch>(stage_bytes, stages::kHierAttention));
+    action_decoder_step(weights_, v_t, q_a, q_o, state_, rec.p_action,
+                        stage_scratch<ActionDecoderScratch>(stage_bytes, stages::kActionDecoder),
+                        executor);
     rec.action = argmax(rec.p_action, kActions);
     rec.object = state_.prev_instr_object;
     rec.mask_det = -1;
     rec.p_mask_count = 0;
     if (weights_.action_kinds[rec.action] == ActionKind::kManip && views[kCenter].count > 0) {
+      Arena mask_arena = stage_arena(stage_bytes, stages::kMaskDecoder);
       LWIT_RETURN_IF_ERROR(mask_decoder(weights_, *tables_,
                                         projected.features_t + projected.first[kCenter],
                                         projected.columns, views[kCenter].count, s, q_a, q_o,
-                                        rec.p_mask, arena, executor));
+                                        rec.p_mask, mask_arena, executor));
       rec.p_mask_count = views[kCenter].count;
       rec.mask_det = argmax(rec.p_mask, rec.p_mask_count);
     }

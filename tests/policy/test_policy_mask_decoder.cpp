@@ -103,7 +103,7 @@ TEST_CASE("mask decoder matches the naive layer-by-layer equations") {
   std::vector<float> guide(s);
   guide.insert(guide.end(), q_a.begin(), q_a.end());
   guide.insert(guide.end(), q_o.begin(), q_o.end());
-  std::vector<uint8_t> workspace(lwit::kMaskDecoderScratchBytes + lwit::gemm_scratch_bytes());
+  std::vector<uint8_t> workspace(lwit::kMaskDecoderArenaBytes);
   lwit::ThreadPool pool(2);
   for (int n : {1, 7, 32}) {
     CAPTURE(n);

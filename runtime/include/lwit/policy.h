@@ -32,9 +32,11 @@
 
 namespace lwit {
 
-// Workspace of begin_episode() and step(), alignment slack included (policy.cpp checks at
-// compile time that every buffer they carve fits; the tests run with exactly this size).
-constexpr std::size_t kPolicyWorkspaceBytes = 2048 * 1024;
+// Workspace of begin_episode() and step() (any alignment): the memory plan's high-water mark
+// of the larger call (runtime/policy/policy_plan.h, the same whatever the texts and the
+// detections) + kAlignment for an unaligned start, rounded up to a multiple of kAlignment,
+// static_asserted equal to it in policy.cpp (test_policy_plan measures it).
+constexpr std::size_t kPolicyWorkspaceBytes = 1789312;  // 1.71 MiB
 
 // Which words of an episode's text are not in the vocabulary (SPEC section 5): spans into
 // the caller's goal and instruction strings, nothing copied. count is every unknown token;
