@@ -10,7 +10,9 @@ target_include_directories(lwit_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
 # Debian's libstb ships the compiled stb_image / stb_image_write implementations in
 # libstb.so, so the headers are only included for declarations here.
 target_include_directories(lwit_io PUBLIC ${PROJECT_SOURCE_DIR}/runtime/include)
-target_link_libraries(lwit_io PRIVATE PkgConfig::STB lwit_warnings)
+# MappedFile is lwit::MappedModel (lwit_internal: lwit itself when static, else the same
+# objects, as the tests link).
+target_link_libraries(lwit_io PRIVATE PkgConfig::STB lwit_warnings lwit_internal)
 
 if(LWIT_BUILD_EXAMPLES AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/lwit_run/main.cpp)
   file(GLOB LWIT_RUN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/lwit_run/*.cpp)

@@ -25,8 +25,6 @@ struct ReadLimit {
 constexpr ReadLimit kEpisodeJsonLimit = {std::size_t{64} << 20, "episode.json"};
 constexpr ReadLimit kImageLimit = {std::size_t{8} << 20, "an image"};
 constexpr ReadLimit kNpyLimit = {std::size_t{16} << 20, "a .npy file"};
-// A mapped file (the model) is not read into memory: no practical limit.
-constexpr ReadLimit kMappedFileLimit = {~std::size_t{0}, "a mapped file"};
 // Other reads (test fixtures, tools).
 constexpr ReadLimit kAnyFileLimit = {std::size_t{1} << 30, "a file"};
 

@@ -1,29 +1,26 @@
-// A file mapped read-only into memory (the weight file is used in place from it).
+// A file mapped read-only into memory (the weight file is used in place from it): the
+// runtime's lwit::MappedModel, with its one-line errors (naming the path) as a string.
 // Page alignment of the mapping gives the 64-byte alignment the format relies on.
 #pragma once
 
 #include <cstddef>
 #include <string>
 
+#include "lwit/mapped_model.h"
+
 namespace lwit_io {
 
 class MappedFile {
  public:
-  MappedFile() = default;
-  ~MappedFile();
-  MappedFile(const MappedFile&) = delete;
-  MappedFile& operator=(const MappedFile&) = delete;
-
   // Maps path read-only; on failure returns false with a one-line reason naming the path.
   bool open(const std::string& path, std::string* error);
-  void close();
+  void close() { mapping_.close(); }
 
-  const void* data() const { return data_; }
-  std::size_t size() const { return size_; }
+  const void* data() const { return mapping_.data(); }
+  std::size_t size() const { return mapping_.size(); }
 
  private:
-  void* data_ = nullptr;
-  std::size_t size_ = 0;
+  lwit::MappedModel mapping_;
 };
 
 }  // namespace lwit_io

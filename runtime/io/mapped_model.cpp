@@ -14,6 +14,18 @@
 
 namespace lwit {
 
+#if LWIT_HAVE_MMAP
+namespace {
+
+Status not_regular(const char* path, mode_t m) {
+  const char* kind = S_ISDIR(m) ? "a directory" : S_ISFIFO(m) ? "a FIFO" : S_ISCHR(m) ? "a character device"
+                     : S_ISBLK(m) ? "a block device" : S_ISSOCK(m) ? "a socket" : "unknown type";
+  return Status::Error(StatusCode::kInvalidArgument, "%s: not a regular file (%s)", path, kind);
+}
+
+}  // namespace
+#endif
+
 MappedModel::~MappedModel() { close(); }
 
 void MappedModel::unmap(const void* data, std::size_t size) {
@@ -35,16 +47,16 @@ Status MappedModel::open(const char* path) {
   close();
   if (!path || !*path) return Status::Error(StatusCode::kInvalidArgument, "model path is null or empty");
 #if LWIT_HAVE_MMAP
-  // O_NONBLOCK: a FIFO at the path must not block the open (it is then refused as not regular).
+  // Checked before the open, so that a device is never even opened, and after it (the path
+  // may have changed); O_NONBLOCK: a FIFO put there in between must not block the open.
+  struct stat st {};
+  if (stat(path, &st) != 0) return Status::Error(StatusCode::kInvalidArgument, "%s: cannot open: %s", path, std::strerror(errno));
+  if (!S_ISREG(st.st_mode)) return not_regular(path, st.st_mode);
   const int fd = ::open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
   if (fd < 0) return Status::Error(StatusCode::kInvalidArgument, "%s: cannot open: %s", path, std::strerror(errno));
-  struct stat st {};
   if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
     ::close(fd);
-    const mode_t m = st.st_mode;
-    const char* kind = S_ISDIR(m) ? "a directory" : S_ISFIFO(m) ? "a FIFO" : S_ISCHR(m) ? "a character device"
-                       : S_ISBLK(m) ? "a block device" : S_ISSOCK(m) ? "a socket" : "unknown type";
-    return Status::Error(StatusCode::kInvalidArgument, "%s: not a regular file (%s)", path, kind);
+    return not_regular(path, st.st_mode);
   }
   if (st.st_size == 0) {
     ::close(fd);

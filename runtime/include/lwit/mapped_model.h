@@ -35,8 +35,8 @@ class LWIT_API MappedModel {
 
   // Maps `path` read-only (any previous mapping is closed first). Errors, naming the path:
   // kInvalidArgument for a null or empty path or a file that cannot be opened, is not a
-  // regular file or cannot be mapped (with the system's reason); kBadModel for an empty
-  // file. The contents are checked by ModelFile::open / Agent::init.
+  // regular file (checked before the open too, so that a device is never opened) or cannot
+  // be mapped (with the system's reason); kBadModel for an empty file. The contents are checked by ModelFile::open / Agent::init.
   Status open(const char* path);
   void close();
 
