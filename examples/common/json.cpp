@@ -426,18 +426,21 @@ JsonValue::Members JsonValue::members() const {
   return Members(doc_, index_ + 1, end_index());
 }
 
-JsonValue::Elements::Iterator& JsonValue::Elements::Iterator::operator++() {
-  index_ = doc_->end_of(index_);
-  return *this;
+template <>
+JsonValue JsonRange<JsonValue>::item(const JsonData* doc, uint32_t index) {
+  return JsonValue(doc, index);
 }
-
-JsonMember JsonValue::Members::Iterator::operator*() const {
-  return {JsonValue(doc_, index_), JsonValue(doc_, index_ + 1)};
+template <>
+uint32_t JsonRange<JsonValue>::next(const JsonData* doc, uint32_t index) {
+  return doc->end_of(index);
 }
-
-JsonValue::Members::Iterator& JsonValue::Members::Iterator::operator++() {
-  index_ = doc_->end_of(index_ + 1);
-  return *this;
+template <>
+JsonMember JsonRange<JsonMember>::item(const JsonData* doc, uint32_t index) {
+  return {JsonValue(doc, index), JsonValue(doc, index + 1)};  // key, value
+}
+template <>
+uint32_t JsonRange<JsonMember>::next(const JsonData* doc, uint32_t index) {
+  return doc->end_of(index + 1);
 }
 
 JsonValue JsonValue::at(std::size_t i) const {

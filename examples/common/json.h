@@ -20,6 +20,9 @@
 namespace lwit_io {
 
 struct JsonData;  // the nodes and the text of a document
+struct JsonMember;
+template <typename Item>
+class JsonRange;  // an array's elements or an object's members
 
 // A view of one value of a JsonDocument; valid while the document lives. A default or
 // "not found" value is invalid (valid() is false, its type is kNull).
@@ -53,8 +56,8 @@ class JsonValue {
 
   // Iteration over an array's elements (for (JsonValue e : v.elements())) or an object's
   // members in file order (for (const JsonMember& m : v.members())).
-  class Elements;
-  class Members;
+  using Elements = JsonRange<JsonValue>;
+  using Members = JsonRange<JsonMember>;
   Elements elements() const;
   Members members() const;
 
@@ -66,6 +69,8 @@ class JsonValue {
  private:
   friend struct JsonData;
   friend class JsonDocument;
+  template <typename Item>
+  friend class JsonRange;
   JsonValue(const JsonData* doc, uint32_t index) : doc_(doc), index_(index) {}
   uint32_t end_index() const;
   const JsonData* doc_ = nullptr;
@@ -78,15 +83,21 @@ struct JsonMember {
   std::string_view name() const { return key.str(); }
 };
 
-class JsonValue::Elements {
+// The items of an array (JsonValue) or an object (JsonMember) in file order: the document's
+// nodes [first, end), one item at a time.
+template <typename Item>
+class JsonRange {
  public:
   class Iterator {
    public:
-    JsonValue operator*() const { return JsonValue(doc_, index_); }
-    Iterator& operator++();
+    Item operator*() const { return JsonRange::item(doc_, index_); }
+    Iterator& operator++() {
+      index_ = JsonRange::next(doc_, index_);
+      return *this;
+    }
     bool operator!=(const Iterator& o) const { return index_ != o.index_; }
    private:
-    friend class Elements;
+    friend class JsonRange;
     Iterator(const JsonData* doc, uint32_t index) : doc_(doc), index_(index) {}
     const JsonData* doc_;
     uint32_t index_;
@@ -95,32 +106,20 @@ class JsonValue::Elements {
   Iterator end() const { return Iterator(doc_, end_); }
  private:
   friend class JsonValue;
-  Elements(const JsonData* doc, uint32_t first, uint32_t end) : doc_(doc), first_(first), end_(end) {}
+  JsonRange(const JsonData* doc, uint32_t first, uint32_t end) : doc_(doc), first_(first), end_(end) {}
+  static Item item(const JsonData* doc, uint32_t index);     // the item at node `index`
+  static uint32_t next(const JsonData* doc, uint32_t index);  // the node after it
   const JsonData* doc_;
   uint32_t first_, end_;
 };
-
-class JsonValue::Members {
- public:
-  class Iterator {
-   public:
-    JsonMember operator*() const;
-    Iterator& operator++();
-    bool operator!=(const Iterator& o) const { return index_ != o.index_; }
-   private:
-    friend class Members;
-    Iterator(const JsonData* doc, uint32_t index) : doc_(doc), index_(index) {}
-    const JsonData* doc_;
-    uint32_t index_;
-  };
-  Iterator begin() const { return Iterator(doc_, first_); }
-  Iterator end() const { return Iterator(doc_, end_); }
- private:
-  friend class JsonValue;
-  Members(const JsonData* doc, uint32_t first, uint32_t end) : doc_(doc), first_(first), end_(end) {}
-  const JsonData* doc_;
-  uint32_t first_, end_;
-};
+template <>
+JsonValue JsonRange<JsonValue>::item(const JsonData* doc, uint32_t index);
+template <>
+uint32_t JsonRange<JsonValue>::next(const JsonData* doc, uint32_t index);
+template <>
+JsonMember JsonRange<JsonMember>::item(const JsonData* doc, uint32_t index);
+template <>
+uint32_t JsonRange<JsonMember>::next(const JsonData* doc, uint32_t index);
 
 // A parsed JSON text. Movable; values stay valid when it moves.
 class JsonDocument {
