@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -41,6 +42,17 @@ const std::string kRefDir = std::string(LWIT_FIXTURES_DIR) + "/int8_trunk";
 const std::string kInt8Model = std::string(LWIT_FIXTURES_DIR) + "/model_int8/model.lwt";
 const std::string kFp32Model = std::string(LWIT_FIXTURES_DIR) + "/model/model.lwt";
 const char* const kViews[] = {"view12", "view20"};  // lwit.fixtures.int8_trunk.VIEWS
+
+// Under ASan+UBSan one int8 trunk pass costs tens of seconds: there every body runs once, at
+// 2 threads, on the first view (the sanitizers look for memory errors, which do not depend on
+// the thread count or the view); the plain build runs every combination.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr std::size_t kViewCount = 1;
+constexpr bool kAllThreadCounts = false;
+#else
+constexpr std::size_t kViewCount = sizeof(kViews) / sizeof(kViews[0]);
+constexpr bool kAllThreadCounts = true;
+#endif
 
 lwit_io::NpyArray load(const std::string& path) {
   lwit_io::NpyArray a;
@@ -206,6 +218,7 @@ void on_every_body(F&& check) {
     CAPTURE(lwit::kernels::int8_isa_name(isa));
     REQUIRE(lwit::kernels::set_int8_isa(isa));
     for (lwit::Executor* ex : executors) {
+      if (!kAllThreadCounts && ex != &two) continue;
       CAPTURE(ex->threads());
       check(*ex);
     }
@@ -216,7 +229,8 @@ void on_every_body(F&& check) {
 }  // namespace
 
 TEST_CASE("the int8 trunk's and RPN conv's codes equal lwit.int8_reference's, every body, 1/2/3 threads") {
-  for (const char* view : kViews) {
+  for (std::size_t v = 0; v < kViewCount; ++v) {
+    const char* view = kViews[v];
     CAPTURE(view);
     const auto input = load(kRefDir + "/" + view + "/input.npy");
     REQUIRE(input.shape == std::vector<int64_t>{3, lwit::kPad, lwit::kPad});
@@ -247,7 +261,8 @@ TEST_CASE("the int8 trunk's and RPN conv's codes equal lwit.int8_reference's, ev
 }
 
 TEST_CASE("the int8 box head's fc6 and fc7 codes equal lwit.int8_reference's, every body, 1/2/3 threads") {
-  for (const char* view : kViews) {
+  for (std::size_t v = 0; v < kViewCount; ++v) {
+    const char* view = kViews[v];
     CAPTURE(view);
     const auto features = load(kRefDir + "/" + view + "/box_features.npy");
     const auto want6 = load(kRefDir + "/" + view + "/box_fc6.npy");
@@ -287,7 +302,8 @@ TEST_CASE("the int8 box head's fc6 and fc7 codes equal lwit.int8_reference's, ev
 }
 
 TEST_CASE("the int8 mask head's fourth conv and conv5_mask codes equal lwit.int8_reference's, every body") {
-  for (const char* view : kViews) {
+  for (std::size_t v = 0; v < kViewCount; ++v) {
+    const char* view = kViews[v];
     CAPTURE(view);
     const auto features = load(kRefDir + "/" + view + "/mask_features.npy");
     const auto want_fcn = load(kRefDir + "/" + view + "/mask_fcn.npy");
