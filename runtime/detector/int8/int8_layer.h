@@ -64,9 +64,9 @@ enum class Int8Link { kInput, kResidual, kOutput };
 
 // OK when `b` has exactly the quantisation that `a` writes, as `link` says: the int8 path
 // passes codes between layers unchanged, so it needs one quantisation per activation tensor
-// (the converter writes it so). The error names both layers and their values, e.g.
-// "detector.backbone.body.layer2.0.conv1: input (scale 0.0629490763, zero point 0) differs
-// from detector.backbone.body.layer1.2.conv3's output (scale 0.0314745381, zero point 0)".
+// (the converter writes it so). The error is one line naming b's tensor, both layers and the
+// two scales and zero points ("<b>: input (scale S, zero point Z) differs from <a>'s output
+// (scale S', zero point Z')").
 Status check_int8_link(const Int8Layer& a, const Int8Layer& b, Int8Link link);
 
 }  // namespace lwit
