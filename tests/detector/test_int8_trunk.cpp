@@ -61,6 +61,9 @@ lwit_io::NpyArray load(const std::string& path) {
   return a;
 }
 
+// The u8 codes of a saved reference tensor.
+std::vector<uint8_t> codes(const lwit_io::NpyArray& a) { return std::vector<uint8_t>(a.u8(), a.u8() + a.numel()); }
+
 struct Model {
   lwit_io::MappedFile file;
   lwit::ModelFile model;
@@ -272,8 +275,8 @@ TEST_CASE("the int8 box head's fc6 and fc7 codes equal lwit.int8_reference's, ev
     REQUIRE(features.shape[1] == lwit::kBoxHeadInputs);
     REQUIRE(want6.numel() == int64_t(rois) * lwit::kF);
     REQUIRE(want7.numel() == int64_t(rois) * lwit::kF);
-    const std::vector<uint8_t> expect6(want6.u8(), want6.u8() + want6.numel());
-    const std::vector<uint8_t> expect7(want7.u8(), want7.u8() + want7.numel());
+    const std::vector<uint8_t> expect6 = codes(want6);
+    const std::vector<uint8_t> expect7 = codes(want7);
     std::vector<uint8_t> fc6(expect6.size()), fc7(expect7.size());
     std::vector<float> hidden(expect7.size());
     on_every_body([&](lwit::Executor& ex) {
@@ -312,8 +315,8 @@ TEST_CASE("the int8 mask head's fourth conv and conv5_mask codes equal lwit.int8
     const int rois = int(features.shape[0]);
     REQUIRE(features.shape == std::vector<int64_t>{rois, lwit::kFpnChannels, lwit::kMaskPool, lwit::kMaskPool});
     REQUIRE(want_deconv.shape == std::vector<int64_t>{rois, lwit::kFpnChannels, lwit::kMaskSide, lwit::kMaskSide});
-    const std::vector<uint8_t> expect_fcn(want_fcn.u8(), want_fcn.u8() + want_fcn.numel());
-    const std::vector<uint8_t> expect_deconv(want_deconv.u8(), want_deconv.u8() + want_deconv.numel());
+    const std::vector<uint8_t> expect_fcn = codes(want_fcn);
+    const std::vector<uint8_t> expect_deconv = codes(want_deconv);
     std::vector<uint8_t> fcn(expect_fcn.size()), deconv(expect_deconv.size());
     on_every_body([&](lwit::Executor& ex) {
       std::fill(fcn.begin(), fcn.end(), 0xA5);
