@@ -24,6 +24,32 @@ int compare_bytes(const char* a, uint32_t alen, const char* b, uint32_t blen) {
   return alen < blen ? -1 : (alen > blen ? 1 : 0);
 }
 
+// A string of the file made printable for a message: printable ASCII as is, any other
+// byte (a newline, a NUL, UTF-8) as \xNN, cut with "..." where it would pass 60 bytes.
+// A message is one line whatever the file holds.
+struct Printable {
+  char text[64 + 4];
+  Printable(const char* s, uint32_t n) {
+    std::size_t o = 0;
+    for (uint32_t i = 0; i < n; ++i) {
+      const unsigned char c = static_cast<unsigned char>(s[i]);
+      const bool plain = c >= 0x20 && c < 0x7f && c != '\\';
+      if (o + (plain ? 1 : 4) > 60) {
+        std::memcpy(text + o, "...", 3);
+        o += 3;
+        break;
+      }
+      if (plain) {
+        text[o++] = static_cast<char>(c);
+      } else {
+        std::snprintf(text + o, 5, "\\x%02x", c);
+        o += 4;
+      }
+    }
+    text[o] = '\0';
+  }
+};
+
 Status check_1d(const TensorView& t, DType dtype) {
   if (t.dtype != dtype || t.ndim != 1) {
     char shape[64];
@@ -91,8 +117,8 @@ Status check_action_kinds(const ModelFile& file, const StringList& names, const 
   for (uint32_t i = 0; i < static_cast<uint32_t>(kNA); ++i) {
     if (k[i] != kKindNav && k[i] != kKindManip) {
       return Status::Error(StatusCode::kBadModel,
-                           "meta.action_kinds[%u] (%.*s) is %u, must be 0 (nav) or 1 (manip)", i,
-                           static_cast<int>(names.len(i)), names.str(i), k[i]);
+                           "meta.action_kinds[%u] (%s) is %u, must be 0 (nav) or 1 (manip)", i,
+                           Printable(names.str(i), names.len(i)).text, k[i]);
     }
   }
   if (k[kComplete] != kKindVirtual) {
@@ -128,9 +154,8 @@ Status check_vocab_sorted(const ModelFile& file, const StringList& vocab,
     }
     if (c == 0) {
       return Status::Error(StatusCode::kBadModel,
-                           "meta.vocab: word '%.*s' appears twice (indices %u and %u)",
-                           static_cast<int>(vocab.len(a) > 60 ? 60 : vocab.len(a)),
-                           vocab.str(a), a, b);
+                           "meta.vocab: word '%s' appears twice (indices %u and %u)",
+                           Printable(vocab.str(a), vocab.len(a)).text, a, b);
     }
     return Status::Error(StatusCode::kBadModel,
                          "meta.vocab.sorted is not in byte order at position %u", k);
@@ -145,9 +170,9 @@ Status ModelFile::bind_lists() {
   LWIT_RETURN_IF_ERROR(load_list(*this, "class_names", kC, "this build (C)", &class_names_));
   LWIT_RETURN_IF_ERROR(load_list(*this, "action_names", kActions, "this build (N_A + 1)", &action_names_));
   if (!equals(action_names_, kComplete, "COMPLETE")) {
-    return Status::Error(StatusCode::kBadModel, "meta.action_names[%d] is '%.*s', must be COMPLETE",
-                         kComplete, static_cast<int>(action_names_.len(kComplete)),
-                         action_names_.str(kComplete));
+    return Status::Error(StatusCode::kBadModel, "meta.action_names[%d] is '%s', must be COMPLETE",
+                         kComplete,
+                         Printable(action_names_.str(kComplete), action_names_.len(kComplete)).text);
   }
   LWIT_RETURN_IF_ERROR(check_action_kinds(*this, action_names_, &action_kinds_));
   LWIT_RETURN_IF_ERROR(load_list(*this, "view_names", kK, "this build (K)", &view_names_));
@@ -155,9 +180,8 @@ Status ModelFile::bind_lists() {
   const char* const kViewNames[kK] = {"center", "left", "right", "up", "down"};
   for (uint32_t k = 0; k < static_cast<uint32_t>(kK); ++k) {
     if (!equals(view_names_, k, kViewNames[k])) {
-      return Status::Error(StatusCode::kBadModel, "meta.view_names[%u] is '%.*s', must be %s", k,
-                           static_cast<int>(view_names_.len(k)), view_names_.str(k),
-                           kViewNames[k]);
+      return Status::Error(StatusCode::kBadModel, "meta.view_names[%u] is '%s', must be %s", k,
+                           Printable(view_names_.str(k), view_names_.len(k)).text, kViewNames[k]);
     }
   }
   LWIT_RETURN_IF_ERROR(load_list(*this, "vocab", meta_.V, "meta field V", &vocab_));

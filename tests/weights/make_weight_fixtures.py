@@ -126,6 +126,11 @@ def bad_files():
     t.update(lwt_format.string_list("view_names", ["center", "right", "left", "up", "down"]))
     out["bad_view_order.lwt"] = t
 
+    # A name with a newline and a non-ASCII byte: the message stays one line.
+    t = small_tensors()
+    t.update(lwt_format.string_list("view_names", ["center", "le\nft\u00e9", "right", "up", "down"]))
+    out["bad_view_control_bytes.lwt"] = t
+
     t = small_tensors()
     del t["meta.view_names.offsets"]
     out["bad_missing_view_offsets.lwt"] = t

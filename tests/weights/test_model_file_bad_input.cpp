@@ -505,6 +505,7 @@ TEST_CASE("string lists that break a rule") {
       {"bad_action_kinds_dtype.lwt", "tensor meta.action_kinds: dtype u8 expected, file has u32"},
       {"bad_complete_not_last.lwt", "meta.action_names[12] is 'LookDown_15', must be COMPLETE"},
       {"bad_view_order.lwt", "meta.view_names[1] is 'right', must be left"},
+      {"bad_view_control_bytes.lwt", "meta.view_names[1] is 'le\\x0aft\\xc3\\xa9', must be left"},
       {"bad_missing_view_offsets.lwt", "string list meta.view_names.offsets missing"},
       {"bad_vocab_unsorted.lwt", "meta.vocab.sorted is not in byte order at position 3"},
       {"bad_vocab_index.lwt", "meta.vocab.sorted[5] is 12, the vocabulary has 12 words"},
