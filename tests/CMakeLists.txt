@@ -48,6 +48,25 @@ function(lwit_add_pytest name script)
     ENVIRONMENT "PYTHONPATH=${LWIT_CONVERTERS_DIR};LWIT_FIXTURES_DIR=${LWIT_FIXTURES_DIR};LWIT_BUILD_DIR=${PROJECT_BINARY_DIR}")
 endfunction()
 
+# lwit_test_costs(PLAIN name seconds... SANITIZED name seconds...): ctest -j starts the tests
+# of highest COST first. A fresh build (CI's clone) has no timing history of its own, and the
+# long tests defined last would start last, one core running them while the other idles.
+# The seconds are ctest's measured times on 2 cores, in the plain and the ASan+UBSan build.
+function(lwit_test_costs)
+  cmake_parse_arguments(C "" "" "PLAIN;SANITIZED" ${ARGN})
+  if(LWIT_SANITIZE)
+    set(costs ${C_SANITIZED})
+  else()
+    set(costs ${C_PLAIN})
+  endif()
+  while(costs)
+    list(POP_FRONT costs name seconds)
+    if(TEST ${name})
+      set_tests_properties(${name} PROPERTIES COST ${seconds})
+    endif()
+  endwhile()
+endfunction()
+
 foreach(area weights threads kernels converter detector policy agent frames api memory package)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})

@@ -13,3 +13,5 @@ add_test(NAME test_python_frames COMMAND ${LWIT_PYTHON} ${CMAKE_CURRENT_SOURCE_D
   --frames 2)
 set_tests_properties(test_python_frames PROPERTIES LABELS "python;slow" FIXTURES_REQUIRED model_ref
   ENVIRONMENT "PYTHONPATH=${LWIT_PYTHON_DIR}" TIMEOUT 1200)
+
+lwit_test_costs(PLAIN test_python_frames 155 test_python_byo 25)

@@ -66,3 +66,8 @@ endif()
 if(TEST test_agent_frames_faults)
   set_tests_properties(test_agent_frames_faults PROPERTIES TIMEOUT 1800)
 endif()
+
+lwit_test_costs(PLAIN test_agent_frames_faults 145 test_pipeline 135 test_agent_frames 80
+  test_agent_faults 45
+  SANITIZED test_agent_faults_sanitized 210 test_agent_byo 175 test_lwit_run_hostile 105
+  test_lwit_run_errors 55 test_lwit_run_byo 55)

@@ -11,3 +11,5 @@ target_compile_options(test_capi PRIVATE -Wall -Wextra -Wpedantic -Werror)
 target_link_libraries(test_capi PRIVATE lwit lwit_threads)
 add_test(NAME test_capi COMMAND test_capi ${LWIT_FIXTURES_DIR}/model/model.lwt)
 set_tests_properties(test_capi PROPERTIES LABELS "agent;api" FIXTURES_REQUIRED model_ref)
+
+lwit_test_costs(PLAIN test_agent_api 50 test_capi 40 SANITIZED test_capi 650)

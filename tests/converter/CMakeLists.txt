@@ -48,3 +48,6 @@ lwit_add_pytest(converter_int8 ${CMAKE_CURRENT_SOURCE_DIR}/test_convert_int8.py)
 set_tests_properties(converter_int8 PROPERTIES FIXTURES_REQUIRED "model_ref;model_int8_ref")
 lwit_add_pytest(detector_trained_fixture ${CMAKE_CURRENT_SOURCE_DIR}/test_trained_detector_fixture.py)
 set_tests_properties(detector_trained_fixture PROPERTIES FIXTURES_REQUIRED trained_detector_ref)
+
+lwit_test_costs(PLAIN fixtures_trained_detector 260 fixtures_detector 160 converter_cli 75
+  detector_fixture_conditioning 55 fixtures_model_int8 55 converter_int8 40 converter_safety 35)

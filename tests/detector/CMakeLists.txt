@@ -42,3 +42,6 @@ lwit_add_doctest(test_int8_trunk SOURCES test_int8_trunk.cpp LIBS lwit_io lwit_t
 if(LWIT_SANITIZE AND TEST test_int8_trunk)
   set_tests_properties(test_int8_trunk PROPERTIES LABELS "detector;int8;slow")
 endif()
+
+lwit_test_costs(PLAIN test_detector_full 85 test_mask_batch_views 45 fixtures_int8_trunk 50
+  test_int8_trunk 35 test_detector_plan 30)

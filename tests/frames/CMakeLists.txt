@@ -9,3 +9,5 @@ lwit_add_pytest(test_convert_frame_torch ${CMAKE_CURRENT_SOURCE_DIR}/check_conve
 
 lwit_add_doctest(test_agent_frame_formats SOURCES test_agent_frame_formats.cpp LIBS lwit_io lwit_threads
   LABELS "agent;frames;slow" FIXTURES model_ref)
+
+lwit_test_costs(PLAIN test_agent_frame_formats 60)

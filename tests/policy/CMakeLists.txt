@@ -17,3 +17,5 @@ lwit_add_doctest(test_policy_state SOURCES test_policy_state.cpp policy_fixture.
   LABELS "policy;slow" FIXTURES policy_ref LIBS lwit_io lwit_threads)
 lwit_add_doctest(test_policy_plan SOURCES test_policy_plan.cpp policy_fixture.cpp
   LABELS policy FIXTURES policy_ref LIBS lwit_io)
+
+lwit_test_costs(SANITIZED test_policy_plan 145)
