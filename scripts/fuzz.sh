@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets of fuzz/ (clang, ASan + UBSan with float-cast-overflow) in
-# build-fuzz/ and runs each one for SECONDS_PER_TARGET seconds (default 60), after replaying
-# fuzz/regressions/<target>/. Exits non-zero on any finding: the input is kept in
-# build-fuzz/findings/, the log in build-fuzz/logs/.
+# build-fuzz/ and runs each one for SECONDS_PER_TARGET seconds (default 60), $(nproc) targets
+# at a time, after replaying fuzz/regressions/<target>/. Exits non-zero on any finding: the
+# input is kept in build-fuzz/findings/, the log in build-fuzz/logs/.
 #   scripts/fuzz.sh [SECONDS_PER_TARGET] [TARGET...]   (build dir: $LWIT_FUZZ_BUILD_DIR or build-fuzz)
 # Fixtures: build/fixtures when scripts/test.sh made it, else only what the targets need is
 # generated into build-fuzz/fixtures. Corpora grow in build-fuzz/corpus/ from run to run.
@@ -38,14 +38,14 @@ export LWIT_FIXTURES_DIR=$fixtures
 export ASAN_OPTIONS=abort_on_error=1:detect_leaks=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 mkdir -p "$build/logs" "$build/findings"
-failed=()
-for t in "${targets[@]}"; do
-  log=$build/logs/$t.log
-  regressions=(fuzz/regressions/"$t"/*)
+# One target: its regressions replayed, then fuzzed; prints one result line (then, on a
+# finding, the report's first lines) and returns non-zero on any failure.
+fuzz_target() {
+  local t=$1 log=$build/logs/$1.log runs cov
+  local regressions=(fuzz/regressions/"$t"/*)
   if [ -e "${regressions[0]}" ] && ! "$build/bin/$t" -timeout=120 "${regressions[@]}" >"$log.regressions" 2>&1; then
     echo "$t: a regression input fails (fuzz/regressions/$t/, log $log.regressions)"
-    failed+=("$t")
-    continue
+    return 1
   fi
   mkdir -p "$build/corpus/$t"
   # The first input also pays the set-up (binding the policy); a policy step takes seconds
@@ -58,8 +58,22 @@ for t in "${targets[@]}"; do
   else
     echo "$t: FINDING (log $log, input in $build/findings/)"
     grep -E 'ERROR|runtime error|oracle|SUMMARY' "$log" | head -3 | sed 's/^/  /'
-    failed+=("$t")
+    return 1
   fi
+}
+
+# A fuzzer is one process on one core: the targets run $(nproc) at a time, each for its full
+# SECONDS_PER_TARGET on a core of its own, and their results print in the targets' order.
+lanes=$(nproc)
+for t in "${targets[@]}"; do
+  while [ "$(jobs -rp | wc -l)" -ge "$lanes" ]; do wait -n || true; done
+  if fuzz_target "$t" >"$build/logs/$t.result"; then echo 0; else echo 1; fi >"$build/logs/$t.status" &
+done
+wait
+failed=()
+for t in "${targets[@]}"; do
+  cat "$build/logs/$t.result"
+  [ "$(cat "$build/logs/$t.status")" = 0 ] || failed+=("$t")
 done
 if [ ${#failed[@]} -gt 0 ]; then
   echo "fuzz: findings in ${failed[*]}"
