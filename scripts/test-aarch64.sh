@@ -14,23 +14,15 @@ build=${LWIT_AARCH64_BUILD_DIR:-build-aarch64}
 jobs=$(nproc)
 cmake -S . -B "$build" -DCMAKE_TOOLCHAIN_FILE=cmake/aarch64-linux-gnu.cmake \
   -DCMAKE_BUILD_TYPE=Release -DLWIT_BUILD_BENCH=OFF -DLWIT_BUILD_EXAMPLES=OFF -DLWIT_BUILD_IO=OFF
-cmake --build "$build" -j "$jobs"
-cd "$build"
 
 # Fixtures that are cheap and torch-free (tests/weights: numpy only); a test needing any
-# other fixture (torch / torchvision references) is not run here.
+# other fixture (torch / torchvision references) is not run here, and its program is not
+# built (scripts/ctest_targets.py: the emulated tests, their names and targets).
 allowed_fixtures="weight_files"
-tests=$(ctest --show-only=json-v1 | python3 -c '
-import json, sys
-allowed = set(sys.argv[1].split())
-names = []
-for t in json.load(sys.stdin)["tests"]:
-    props = {p["name"]: p["value"] for p in t.get("properties", [])}
-    emulated = "qemu-aarch64" in t.get("command", [""])[0]  # a program built for aarch64
-    if emulated and set(props.get("FIXTURES_REQUIRED", [])) <= allowed:
-        names.append(t["name"])
-print("|".join(names))
-' "$allowed_fixtures")
-[ -n "$tests" ] || { echo "test-aarch64: no tests selected" >&2; exit 1; }
+selected=$(scripts/ctest_targets.py "$build" --emulated --fixtures "$allowed_fixtures")
+tests=${selected%%$'\n'*}
+# shellcheck disable=SC2086 # the second line: the targets, one word each
+cmake --build "$build" -j "$jobs" --target ${selected#*$'\n'}
+cd "$build"
 echo "test-aarch64: running ${tests//|/ }"
 ctest --output-on-failure -j "$jobs" -R "^(${tests})\$"
