@@ -3,16 +3,21 @@
 #include <cstring>
 #include <new>
 
+#include "detector/int8/int8_detector.h"
+
 namespace lwit {
 
-Status bind_detector(const ModelFile& model, DetectorWeights* out) {
+Status bind_detector(const ModelFile& model, DetectorWeights* out, Int8DetectorWeights* int8) {
   const ModelMeta& meta = model.meta();
   if ((meta.contents & 1u) == 0) {
     return Status::Error(StatusCode::kBadModel, "the model file holds no detector (meta contents bit 0)");
   }
-  if (meta.quantization != 0) {
-    return Status::Error(StatusCode::kBadModel, "detector: quantization %u is not supported by the fp32 detector",
+  if (meta.quantization > 1) {
+    return Status::Error(StatusCode::kBadModel, "detector: quantization %u is not supported (0 fp32, 1 int8)",
                          meta.quantization);
+  }
+  if (meta.quantization == 1 && int8 == nullptr) {
+    return Status::Error(StatusCode::kInvalidArgument, "detector: an int8 file (quantization 1) needs int8 weights storage");
   }
   if (meta.rpn_pre_nms_top_n < 1 || meta.rpn_pre_nms_top_n > uint32_t(kMaxPreNmsTopN)) {
     return Status::Error(StatusCode::kBadModel, "meta rpn_pre_nms_top_n %u outside 1..%d",
@@ -22,10 +27,16 @@ Status bind_detector(const ModelFile& model, DetectorWeights* out) {
     return Status::Error(StatusCode::kBadModel, "meta rpn_post_nms_top_n %u outside 1..%d",
                          meta.rpn_post_nms_top_n, kMaxProposals);
   }
-  LWIT_RETURN_IF_ERROR(bind_trunk(model, &out->trunk));
-  LWIT_RETURN_IF_ERROR(bind_rpn(model, &out->rpn));
-  LWIT_RETURN_IF_ERROR(bind_box_head(model, &out->box_head));
-  LWIT_RETURN_IF_ERROR(bind_mask_head(model, &out->mask_head));
+  out->precision = meta.quantization == 1 ? DetectorPrecision::kInt8 : DetectorPrecision::kFp32;
+  out->int8 = nullptr;
+  if (out->precision == DetectorPrecision::kInt8) {
+    LWIT_RETURN_IF_ERROR(bind_int8_detector(model, out, int8));
+  } else {
+    LWIT_RETURN_IF_ERROR(bind_trunk(model, &out->trunk));
+    LWIT_RETURN_IF_ERROR(bind_rpn(model, &out->rpn));
+    LWIT_RETURN_IF_ERROR(bind_box_head(model, &out->box_head));
+    LWIT_RETURN_IF_ERROR(bind_mask_head(model, &out->mask_head));
+  }
   // Every setting is assigned here, those not in the file (min_size) from the configs'
   // defaults, so that binding does not depend on how *out was constructed.
   RpnConfig& rpn = out->rpn_config;
@@ -60,7 +71,9 @@ Status box_branch(const DetectorWeights& weights, const FpnFeatures& pyramid, co
                   Arena& arena, Executor& executor, ViewDetections* out, DetectorContext* context) {
   const std::size_t mark = arena.mark();
   BoxHeadOutputs head;
-  Status status = run_box_head(weights.box_head, pyramid, proposals, arena, executor, &head);
+  Status status = weights.precision == DetectorPrecision::kInt8
+                      ? int8_run_box_head(weights, pyramid, proposals, arena, executor, &head)
+                      : run_box_head(weights.box_head, pyramid, proposals, arena, executor, &head);
   if (status.ok()) status = postprocess_detections(head, proposals, weights.box_config, arena, out);
   arena.release(mark);
   if (!status.ok()) {
@@ -106,9 +119,15 @@ Status detect_proposals(const DetectorWeights& weights, const Frame& frame, Aren
   preprocess_frame(frame, weights.image_mean, weights.image_std, image);
   FpnFeatures pyramid;
   Proposals* proposals = nullptr;
-  Status status = run_trunk(weights.trunk, image, arena, executor, &pyramid);
-  const std::size_t proposals_mark = arena.mark();
-  if (status.ok()) status = allocate_and_propose(weights, pyramid, arena, executor, &proposals);
+  std::size_t proposals_mark = 0;
+  Status status;
+  if (weights.precision == DetectorPrecision::kInt8) {
+    status = int8_propose(weights, image, arena, executor, &pyramid, &proposals, &proposals_mark);
+  } else {
+    status = run_trunk(weights.trunk, image, arena, executor, &pyramid);
+    proposals_mark = arena.mark();
+    if (status.ok()) status = allocate_and_propose(weights, pyramid, arena, executor, &proposals);
+  }
   if (!status.ok()) {
     arena.release(start);
     return status;
@@ -150,6 +169,9 @@ Status mask_for(const DetectorWeights& weights, const DetectorContext& context, 
     return Status::Error(StatusCode::kInvalidArgument, "mask: detection %d outside 0..%d", index,
                          context.count - 1);
   }
+  if (weights.precision == DetectorPrecision::kInt8) {
+    return int8_mask_for(weights, context, index, arena, executor, probabilities, binary);
+  }
   const std::size_t mark = arena.mark();
   float* small = arena.alloc<float>(kMaskSide * kMaskSide);
   float* image = arena.alloc<float>(std::size_t(kH) * kW);  // taken either way: the plan's use
@@ -179,8 +201,10 @@ Status all_masks(const DetectorWeights& weights, const DetectorContext& context,
     return Status::Error(StatusCode::kWorkspaceTooSmall, "masks: workspace too small (needs %zu bytes)",
                          kAllMasksArenaBytes);
   }
-  Status status = mask_probabilities_batch(weights.mask_head, context.pyramid, context.boxes, context.labels,
-                                           context.count, arena, executor, small);
+  Status status = weights.precision == DetectorPrecision::kInt8
+                      ? int8_all_mask_probabilities(weights, context, arena, executor, small)
+                      : mask_probabilities_batch(weights.mask_head, context.pyramid, context.boxes,
+                                                 context.labels, context.count, arena, executor, small);
   // Binary masks alone: each detection's probabilities pasted into its own scratch image
   // in turn (one per thread would take threads x 360 KB more).
   const bool scratch_only = probabilities == nullptr;

@@ -53,7 +53,17 @@
 
 namespace lwit {
 
+// The precision of a detector file (its meta quantization).
+enum class DetectorPrecision : uint32_t { kFp32 = 0, kInt8 = 1 };
+
+struct Int8DetectorWeights;  // detector/int8/int8_detector.h
+
+// An fp32 file binds every field but `int8`; an int8 file binds `int8` (the int8 stages)
+// and the fp32 parts it keeps: box_head.cls_score / bbox_pred and mask_head.logits (the
+// other fp32 stage fields stay empty).
 struct DetectorWeights {
+  DetectorPrecision precision = DetectorPrecision::kFp32;
+  const Int8DetectorWeights* int8 = nullptr;
   TrunkWeights trunk;
   RpnWeights rpn;
   BoxHeadWeights box_head;
@@ -67,8 +77,11 @@ struct DetectorWeights {
 // Binds every `detector.*` tensor in place and reads the thresholds from the file's meta.
 // Sets every field of *out, those the file does not hold (min_size) to torchvision's
 // values: *out may be raw or zeroed memory (the agent binds into its workspace).
+// An int8 file (meta quantization 1) binds its int8 stages into *int8 (which must then be
+// given, and outlive *out); an fp32 file leaves *int8 untouched. Every call below runs
+// the file's precision.
 // The error names the missing or mis-shaped tensor, or the unsupported setting.
-Status bind_detector(const ModelFile& model, DetectorWeights* out);
+Status bind_detector(const ModelFile& model, DetectorWeights* out, Int8DetectorWeights* int8 = nullptr);
 
 // What mask_for() needs after detect(): the view's pyramid (inside the arena) and its
 // detections' boxes and labels.

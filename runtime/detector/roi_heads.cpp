@@ -228,12 +228,16 @@ Status run_box_head(const BoxHeadWeights& w, const FpnFeatures& features, const 
     float* f = out->features + std::size_t(first) * kF;
     LWIT_RETURN_IF_ERROR(linear(w.fc6, rows, pooled, true, hidden, executor));
     LWIT_RETURN_IF_ERROR(linear(w.fc7, rows, hidden, true, f, executor));
-    LWIT_RETURN_IF_ERROR(linear(w.cls_score, rows, f, false,
-                                out->class_logits + std::size_t(first) * kC, executor));
-    LWIT_RETURN_IF_ERROR(linear(w.bbox_pred, rows, f, false,
-                                out->box_regression + std::size_t(first) * kC * 4, executor));
+    LWIT_RETURN_IF_ERROR(run_box_predictor(w, rows, f, out->class_logits + std::size_t(first) * kC,
+                                           out->box_regression + std::size_t(first) * kC * 4, executor));
   }
   return Status::Ok();
+}
+
+Status run_box_predictor(const BoxHeadWeights& w, int rows, const float* features, float* class_logits,
+                         float* box_regression, Executor& executor) {
+  LWIT_RETURN_IF_ERROR(linear(w.cls_score, rows, features, false, class_logits, executor));
+  return linear(w.bbox_pred, rows, features, false, box_regression, executor);
 }
 
 }  // namespace lwit

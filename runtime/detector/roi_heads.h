@@ -99,6 +99,11 @@ Status run_box_head(const BoxHeadWeights& weights, const FpnFeatures& features,
                     const Proposals& proposals, Arena& arena, Executor& executor,
                     BoxHeadOutputs* out);
 
+// The box predictor (cls_score, bbox_pred) on rows of TwoMLPHead features [rows][kF] into
+// class_logits [rows][kC] and box_regression [rows][kC * 4]; run_box_head's last step.
+Status run_box_predictor(const BoxHeadWeights& weights, int rows, const float* features, float* class_logits,
+                         float* box_regression, Executor& executor);
+
 // The memory (core/stage_plan.h) of the RoIAlign of many boxes: kSampleTables sample
 // tables (taken whatever the thread count); of run_box_head: its outputs (kept), then the
 // channels-last pyramid, one chunk's pooled features and fc6 output, and the RoIAlign.

@@ -36,6 +36,16 @@ set_tests_properties(fixtures_int8_trunk PROPERTIES
   ENVIRONMENT "PYTHONPATH=${LWIT_CONVERTERS_DIR}" TIMEOUT 600)
 lwit_add_doctest(test_int8_trunk SOURCES test_int8_trunk.cpp LIBS lwit_io lwit_threads LABELS "detector;int8"
                  FIXTURES "model_ref;model_int8_ref;int8_trunk_ref")
+# Issue 14: the whole int8 detector (detect, mask_for, all_masks) vs the simulation's final
+# detections (int8_detections_ref: ${LWIT_FIXTURES_DIR}/int8_detections, lwit.fixtures.int8_detections).
+add_test(NAME fixtures_int8_detections
+  COMMAND ${LWIT_PYTHON} -m lwit.fixtures.int8_detections ${LWIT_FIXTURES_DIR}/detector ${LWIT_FIXTURES_DIR}/model
+          ${LWIT_FIXTURES_DIR}/model_int8 ${LWIT_FIXTURES_DIR}/int8_detections)
+set_tests_properties(fixtures_int8_detections PROPERTIES
+  FIXTURES_SETUP int8_detections_ref FIXTURES_REQUIRED "detector_ref;model_ref;model_int8_ref"
+  LABELS "python;fixtures" ENVIRONMENT "PYTHONPATH=${LWIT_CONVERTERS_DIR}" TIMEOUT 900)
+lwit_add_doctest(test_detector_int8 SOURCES test_detector_int8.cpp LIBS lwit_io lwit_threads
+                 LABELS "detector;int8;slow" FIXTURES "detector_ref;model_ref;model_int8_ref;int8_detections_ref")
 # Under ASan+UBSan it took 548 s beside the other tests (145 s alone), and its box-head case
 # once counted 9 heap allocations there (0 in the plain build at 1/2/3 threads; not yet
 # explained): it runs in the plain build only, like the other slow tests.

@@ -10,9 +10,26 @@ namespace {
 
 constexpr int kPixels = kMaskPool * kMaskPool;
 
-// One RoI: codes [256, 14, 14] (fcn[0]'s input quantisation) -> deconv [256, 28, 28].
-Status run_roi(const Int8MaskHeadWeights& w, uint8_t* a, uint8_t* b, uint8_t* taps, Arena& arena, Executor& ex,
-               uint8_t* deconv, uint8_t* fcn_tap) {
+// Row (o, dy, dx), pixel (y, x) of the taps -> output (o, 2y + dy, 2x + dx).
+void scatter_taps(const uint8_t* taps, uint8_t* deconv, Executor& ex) {
+  parallel_for(ex, kFpnChannels, 8, [&](int64_t begin, int64_t end) {
+    for (int64_t o = begin; o < end; ++o) {
+      uint8_t* plane = deconv + o * kMaskSide * kMaskSide;
+      for (int t = 0; t < 4; ++t) {
+        const uint8_t* src = taps + (o * 4 + t) * kPixels;
+        const int dy = t >> 1, dx = t & 1;
+        for (int y = 0; y < kMaskPool; ++y) {
+          for (int x = 0; x < kMaskPool; ++x) plane[(2 * y + dy) * kMaskSide + 2 * x + dx] = src[y * kMaskPool + x];
+        }
+      }
+    }
+  });
+}
+
+}  // namespace
+
+Status int8_mask_head_taps(const Int8MaskHeadWeights& w, uint8_t* a, uint8_t* b, uint8_t* taps, Arena& arena,
+                           Executor& ex, uint8_t* fcn_tap) {
   const Conv2dShape s = conv_shape(kFpnChannels, kMaskPool, kMaskPool, kFpnChannels, 3, 1, 1);
   for (int i = 0; i < 4; ++i) {
     LWIT_RETURN_IF_ERROR(int8_conv_layer(w.fcn[i], s, a, true, nullptr, nullptr, b, arena, ex));
@@ -32,24 +49,8 @@ Status run_roi(const Int8MaskHeadWeights& w, uint8_t* a, uint8_t* b, uint8_t* ta
   out.u8 = taps;
   out.ld = kPixels;
   const Int8Weights rows{d.weights.data, kFpnChannels, w.tap_row_sums};
-  LWIT_RETURN_IF_ERROR(int8_gemm(4 * kFpnChannels, kPixels, kFpnChannels, rows, a, kPixels, rq, out, arena, ex));
-  // Row (o, dy, dx), pixel (y, x) -> output (o, 2y + dy, 2x + dx).
-  parallel_for(ex, kFpnChannels, 8, [&](int64_t begin, int64_t end) {
-    for (int64_t o = begin; o < end; ++o) {
-      uint8_t* plane = deconv + o * kMaskSide * kMaskSide;
-      for (int t = 0; t < 4; ++t) {
-        const uint8_t* src = taps + (o * 4 + t) * kPixels;
-        const int dy = t >> 1, dx = t & 1;
-        for (int y = 0; y < kMaskPool; ++y) {
-          for (int x = 0; x < kMaskPool; ++x) plane[(2 * y + dy) * kMaskSide + 2 * x + dx] = src[y * kMaskPool + x];
-        }
-      }
-    }
-  });
-  return Status::Ok();
+  return int8_gemm(4 * kFpnChannels, kPixels, kFpnChannels, rows, a, kPixels, rq, out, arena, ex);
 }
-
-}  // namespace
 
 Status bind_int8_mask_head(const ModelFile& model, Int8MaskHeadWeights* out) {
   char name[96];
@@ -93,7 +94,8 @@ Status run_int8_mask_head(const Int8MaskHeadWeights& w, const float* features, i
   for (int r = 0; r < rois; ++r) {
     int8_quantize(features + r * in, in, w.fcn[0].input, a, ex);
     uint8_t* fcn_tap = fcn_codes ? fcn_codes + r * in : nullptr;
-    LWIT_RETURN_IF_ERROR(run_roi(w, a, b, taps, arena, ex, deconv_codes + r * out, fcn_tap));
+    LWIT_RETURN_IF_ERROR(int8_mask_head_taps(w, a, b, taps, arena, ex, fcn_tap));
+    scatter_taps(taps, deconv_codes + r * out, ex);
   }
   return Status::Ok();
 }
