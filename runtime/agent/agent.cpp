@@ -16,6 +16,8 @@
 
 #include "agent/agent_plan.h"
 #include "core/arena.h"
+#include "kernels/dispatch.h"
+#include "kernels/int8/int8_dispatch.h"
 
 namespace lwit {
 
@@ -60,6 +62,14 @@ constexpr int kSideViews[] = {kLeft, kRight, kUp, kDown};
 
 namespace concurrent = agent_plan::concurrent;
 
+// The layouts' uses for the detector's precision (agent_plan.h).
+const agent_plan::Use* serial_uses(const DetectorWeights& w) {
+  return w.precision == DetectorPrecision::kInt8 ? agent_plan::serial::kInt8Use : agent_plan::serial::kUse;
+}
+const agent_plan::Use* concurrent_uses(const DetectorWeights& w) {
+  return w.precision == DetectorPrecision::kInt8 ? concurrent::kInt8Use : concurrent::kUse;
+}
+
 // An arena over exactly the bytes of a plan's use, and the furthest scratch byte it touched.
 Arena use_arena(uint8_t* scratch, const agent_plan::Use& use) { return Arena(scratch + use.at, use.bytes); }
 void track(const agent_plan::Use& use, const Arena& arena, std::size_t* high_water) {
@@ -81,6 +91,7 @@ Status check_kept(const Arena& arena, const agent_plan::Use& kept, const char* v
 // phase 2 continues from (the center's and down's proposals), each lane's memory use.
 struct Lanes {
   const DetectorWeights* weights;
+  const agent_plan::Use* uses;  // concurrent_uses(*weights)
   const Frame* frames;
   ViewDetections* views;
   DetectorContext* center;
@@ -100,7 +111,7 @@ void lap(Lanes& l, int k, Clock::time_point* start) {
 
 Status lane_phase1(Lanes& l, int lane, std::size_t* high_water) {
   const DetectorWeights& w = *l.weights;
-  const agent_plan::Use* use = concurrent::kUse;
+  const agent_plan::Use* use = l.uses;
   DetectorContext side;
   Clock::time_point start = Clock::now();
   if (lane == 0) {
@@ -130,7 +141,7 @@ Status lane_phase1(Lanes& l, int lane, std::size_t* high_water) {
 }
 
 Status lane_phase2(Lanes& l, int lane, std::size_t* high_water) {
-  const agent_plan::Use& use = concurrent::kUse[lane == 0 ? concurrent::kCenterBoxes : concurrent::kDownBoxes];
+  const agent_plan::Use& use = l.uses[lane == 0 ? concurrent::kCenterBoxes : concurrent::kDownBoxes];
   Arena arena = use_arena(l.scratch, use);
   DetectorContext side;
   Clock::time_point start = Clock::now();
@@ -194,18 +205,25 @@ Status Agent::init(const void* model, std::size_t model_bytes, void* workspace,
                          contents);
   }
   uint8_t* base = align_ptr(workspace);
+  const bool concurrent = workspace_bytes >= kAgentConcurrentWorkspaceBytes;
+  // An int8 detector's bindings: at the end of the layout's scratch (agent_plan.h).
+  const std::size_t int8_at = agent_plan::kInt8WeightsAt[concurrent ? 1 : 0];
   // Construct in place (no heap), so that every member's default value holds.
   AgentState* state = ::new (static_cast<void*>(base)) AgentState();
+  const bool int8 = (contents & kDetectorBit) && model_.meta().quantization == 1;
   if (contents & kDetectorBit) {
-    LWIT_RETURN_IF_ERROR(bind_detector(model_, &state->detector));
+    Int8DetectorWeights* int8_weights =
+        int8 ? ::new (static_cast<void*>(base + agent_plan::kKept + int8_at)) Int8DetectorWeights() : nullptr;
+    LWIT_RETURN_IF_ERROR(bind_detector(model_, &state->detector, int8_weights));
   }
   LWIT_RETURN_IF_ERROR(policy_.bind(model_, base + agent_plan::kState, agent_plan::kTables));
   LWIT_RETURN_IF_ERROR(bind_names(model_, &state->names));
   has_detector_ = (contents & kDetectorBit) != 0;
-  concurrent_views_ = workspace_bytes >= kAgentConcurrentWorkspaceBytes;
+  concurrent_views_ = concurrent;
   state_ = state;
   scratch_ = base + agent_plan::kKept;
   high_water_ = static_cast<std::size_t>(scratch_ - static_cast<uint8_t*>(workspace));
+  if (int8) note_use(int8_at + sizeof(Int8DetectorWeights));
   return Status::Ok();
 }
 
@@ -306,10 +324,11 @@ Status Agent::step(const Frame* frames, Executor& executor, AgentStepResult* out
   bool concurrent = false;
   std::size_t used = 0;  // the furthest scratch byte touched
   LWIT_RETURN_IF_ERROR(detect_views(frames, executor, &concurrent, &used, &timings));
+  const DetectorWeights& w = state_->detector;
   const agent_plan::Use& policy_use =
-      concurrent ? concurrent::kUse[concurrent::kPolicy] : agent_plan::serial::kUse[agent_plan::serial::kPolicy];
+      concurrent ? concurrent_uses(w)[concurrent::kPolicy] : serial_uses(w)[agent_plan::serial::kPolicy];
   const agent_plan::Use& mask_use =
-      concurrent ? concurrent::kUse[concurrent::kMask] : agent_plan::serial::kUse[agent_plan::serial::kMask];
+      concurrent ? concurrent_uses(w)[concurrent::kMask] : serial_uses(w)[agent_plan::serial::kMask];
   const Clock::time_point policy_start = Clock::now();
   LWIT_RETURN_IF_ERROR(run_policy(scratch_ + policy_use.at, policy_use.bytes, executor));
   used = agent_plan::max2(used, agent_plan::end(policy_use));  // the policy reports no high water
@@ -344,8 +363,8 @@ Status Agent::detect(const Frame* frames, Executor& executor, ViewDetections* vi
   LWIT_RETURN_IF_ERROR(detect_views(frames, executor, &concurrent, &used, &t));
   if (views != state_->views) std::memcpy(views, state_->views, sizeof(state_->views));
   if (center_masks && state_->views[kCenter].count > 0) {
-    const agent_plan::Use& use = concurrent ? concurrent::kUse[concurrent::kAllMasks]
-                                            : agent_plan::serial::kUse[agent_plan::serial::kAllMasks];
+    const agent_plan::Use& use = concurrent ? concurrent_uses(state_->detector)[concurrent::kAllMasks]
+                                            : serial_uses(state_->detector)[agent_plan::serial::kAllMasks];
     const Clock::time_point mask_start = Clock::now();
     Arena arena = use_arena(scratch_, use);
     LWIT_RETURN_IF_ERROR(all_masks(state_->detector, state_->center, arena, executor, center_masks, nullptr));
@@ -363,7 +382,8 @@ Status Agent::detect_concurrent(const Frame* frames, Executor& executor, std::si
   // The two lanes' phases (agent_plan.h). A lane's detections are the same bits as on any
   // executor (detect_proposals + detect_boxes is detect(), deterministic), so this is the
   // serial result.
-  Lanes lanes{&state_->detector, frames, state_->views, &state_->center, scratch_, 1, {}, {}, {}, {}, {}};
+  Lanes lanes{&state_->detector, concurrent_uses(state_->detector), frames, state_->views, &state_->center,
+              scratch_, 1, {}, {}, {}, {}, {}};
   for (int phase = 1; phase <= 2; ++phase) {
     lanes.phase = phase;
     executor.parallel_for(concurrent::kLanes, 1, run_lanes, &lanes);
@@ -376,25 +396,26 @@ Status Agent::detect_concurrent(const Frame* frames, Executor& executor, std::si
 
 Status Agent::detect_serial(const Frame* frames, Executor& executor, std::size_t* used, AgentTimings* timings) {
   namespace serial = agent_plan::serial;
+  const agent_plan::Use* uses = serial_uses(state_->detector);
   // Side views first, each released after use; the center view last, its context kept.
   for (int k : kSideViews) {
     const Clock::time_point view_start = Clock::now();
-    Arena arena = use_arena(scratch_, serial::kUse[serial::kSideView]);
+    Arena arena = use_arena(scratch_, uses[serial::kSideView]);
     DetectorContext side;
     LWIT_RETURN_IF_ERROR(lwit::detect(state_->detector, frames[k], arena, executor, &state_->views[k], &side));
-    track(serial::kUse[serial::kSideView], arena, used);
+    track(uses[serial::kSideView], arena, used);
     timings->detector_ms[k] = ms_since(view_start);
   }
   const Clock::time_point view_start = Clock::now();
-  Arena center = use_arena(scratch_, serial::kUse[serial::kCenterDetect]);
+  Arena center = use_arena(scratch_, uses[serial::kCenterDetect]);
   LWIT_RETURN_IF_ERROR(lwit::detect(state_->detector, frames[kCenter], center, executor, &state_->views[kCenter],
                                     &state_->center));
-  track(serial::kUse[serial::kCenterDetect], center, used);
+  track(uses[serial::kCenterDetect], center, used);
   timings->detector_ms[kCenter] = ms_since(view_start);
-  if (center.used() > serial::kUse[serial::kCenterContext].bytes) {
+  if (center.used() > uses[serial::kCenterContext].bytes) {
     return Status::Error(StatusCode::kWorkspaceTooSmall,
                          "agent: the center view's context (%zu bytes) outgrew its plan (%zu)", center.used(),
-                         serial::kUse[serial::kCenterContext].bytes);
+                         uses[serial::kCenterContext].bytes);
   }
   return Status::Ok();
 }
@@ -446,6 +467,17 @@ const char* Agent::action_name(int action) const {
 const char* Agent::object_name(int object) const {
   if (!state_ || object < 0 || object >= kC) return "";
   return state_->names.bytes + state_->names.object_at[object];
+}
+
+const char* Agent::detector_precision() const {
+  if (!state_ || !has_detector_) return "";
+  return state_->detector.precision == DetectorPrecision::kInt8 ? "int8" : "fp32";
+}
+
+const char* Agent::detector_kernel_body() const {
+  if (!state_ || !has_detector_) return "";
+  return state_->detector.precision == DetectorPrecision::kInt8 ? kernels::int8_isa_name(kernels::active_int8_isa())
+                                                                : kernels::isa_name(kernels::active_isa());
 }
 
 ActionKind Agent::action_kind(int action) const {

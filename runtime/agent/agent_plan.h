@@ -11,6 +11,7 @@
 #include <cstdint>
 
 #include "detector/detector.h"
+#include "detector/int8/int8_detector.h"
 #include "lwit/agent.h"
 #include "lwit/policy.h"
 
@@ -90,6 +91,15 @@ constexpr Use kUse[kUses] = {
 };
 static_assert(disjoint(kUse), "agent_plan::serial: two uses live at once share bytes");
 constexpr std::size_t kScratch = extent(kUse);
+// An int8 detector's uses: the same places, each its int8 call's bytes (int8_detector.h).
+constexpr Use kInt8Use[kUses] = {
+    {0, kInt8DetectorArenaBytes, kViews, kViews},
+    {0, kInt8DetectorArenaBytes, kCenterView, kCenterView},
+    {0, kInt8DetectorContextBytes, kPolicyTick, kAllMasksTick},
+    {kAfterContext, kPolicyWorkspaceBytes, kPolicyTick, kPolicyTick},
+    {kAfterContext, kInt8MaskForArenaBytes, kMaskTick, kMaskTick},
+    {kAfterContext, kInt8AllMasksArenaBytes, kAllMasksTick, kAllMasksTick},
+};
 }  // namespace serial
 
 // Concurrent views (an executor of >= 2 threads): kLanes = 2 lanes, each one thread with
@@ -130,7 +140,34 @@ constexpr Use kUse[kUses] = {
 };
 static_assert(disjoint(kUse), "agent_plan::concurrent: two uses live at once share bytes");
 constexpr std::size_t kScratch = extent(kUse);
+constexpr Use kInt8Use[kUses] = {
+    {0, kInt8DetectorProposalsArenaBytes, kLane1Center, kLane1Center},
+    {0, kInt8ViewProposalsBytes, kLane1Up, kAllMasksTick},
+    {kLaneAt[0], kInt8DetectorArenaBytes, kLane1Center, kLane1Down},
+    {kLaneAt[1], kInt8DetectorArenaBytes, kLane1Up, kLane1Up},
+    {kLaneAt[1], kInt8DetectorProposalsArenaBytes, kLane1Down, kLane1Down},
+    {kLaneAt[1], kInt8ViewProposalsBytes, kBoxes, kBoxes},
+    {kLaneAt[1] + kViewRegion, kInt8DetectorBoxesArenaBytes, kBoxes, kBoxes},
+    {kLaneAt[0], kInt8DetectorBoxesArenaBytes, kBoxes, kBoxes},
+    {kViewRegion, kPolicyWorkspaceBytes, kPolicyTick, kPolicyTick},
+    {kViewRegion, kInt8MaskForArenaBytes, kMaskTick, kMaskTick},
+    {kViewRegion, kInt8AllMasksArenaBytes, kAllMasksTick, kAllMasksTick},
+};
 }  // namespace concurrent
+
+// An int8 detector file: the int8 stages' bindings (Int8DetectorWeights, which the kept
+// DetectorWeights points at) sit in the last kInt8Weights bytes of the layout's scratch
+// (the concurrent one's when the workspace holds it), where no int8 use reaches: each int8
+// call needs less than its fp32 counterpart, whose bytes the layouts are made of.
+constexpr std::size_t kInt8Weights = align_up(sizeof(Int8DetectorWeights));
+constexpr std::size_t align_down(std::size_t n) { return n / kAlignment * kAlignment; }
+constexpr std::size_t kInt8WeightsAt[2] = {align_down(serial::kScratch - kInt8Weights),
+                                           align_down(max2(concurrent::kScratch, serial::kScratch) - kInt8Weights)};
+static_assert(extent(serial::kInt8Use) <= kInt8WeightsAt[0] && extent(concurrent::kInt8Use) <= kInt8WeightsAt[1],
+              "agent_plan: an int8 use reaches the int8 weights");
+static_assert(kInt8WeightsAt[0] <= kInt8WeightsAt[1], "agent_plan: the serial layout runs in a concurrent workspace");
+static_assert(kPolicyWorkspaceBytes <= kInt8WeightsAt[0], "agent_plan: the policy alone reaches the int8 weights");
+static_assert(disjoint(serial::kInt8Use) && disjoint(concurrent::kInt8Use), "agent_plan: int8 uses share bytes");
 
 // Begin_episode and step_detections run the policy alone, at the scratch's start.
 constexpr Use kPolicyAlone = {0, kPolicyWorkspaceBytes, 0, 0};

@@ -9,7 +9,7 @@ lwit_add_doctest(test_agent_byo SOURCES test_agent_byo.cpp LIBS lwit_io lwit_thr
 
 # The agent on frames with the full converted model (fixture model_ref: tests/converter).
 lwit_add_doctest(test_agent_frames SOURCES test_agent_frames.cpp LIBS lwit_io lwit_threads
-  LABELS "agent;slow" FIXTURES model_ref)
+  LABELS "agent;slow" FIXTURES "model_ref;model_int8_ref")
 
 if(TARGET lwit-run)
   set(LWIT_AGENT_WORK ${CMAKE_CURRENT_BINARY_DIR}/work)
@@ -32,6 +32,12 @@ if(TARGET lwit-run)
     $<TARGET_FILE:lwit-run> ${LWIT_FIXTURES_DIR}/policy/policy.lwt
     ${LWIT_FIXTURES_DIR}/policy/episodes/mixed ${LWIT_AGENT_WORK}/hostile ${LWIT_HOSTILE_ARGS})
   set_tests_properties(test_lwit_run_hostile PROPERTIES FIXTURES_REQUIRED policy_ref TIMEOUT 900)
+  # lwit-run names the precision (read from the file) and kernel body it runs, once on stderr.
+  lwit_add_pytest(test_lwit_run_precision ${CMAKE_CURRENT_SOURCE_DIR}/check_lwit_run_precision.py
+    $<TARGET_FILE:lwit-run> ${LWIT_FIXTURES_DIR}/model_int8/model.lwt ${LWIT_FIXTURES_DIR}/model/model.lwt
+    ${PROJECT_SOURCE_DIR}/examples/episodes/heat_potato ${LWIT_AGENT_WORK}/precision)
+  set_tests_properties(test_lwit_run_precision PROPERTIES FIXTURES_REQUIRED "model_ref;model_int8_ref"
+    LABELS "python;agent;int8" TIMEOUT 900)
   # The whole pipeline: lwit-run on example episodes vs torchvision + the reference policy
   # (the first two frames of two episodes: 20 views; torchvision costs a second or more per view).
   lwit_add_pytest(test_pipeline ${CMAKE_CURRENT_SOURCE_DIR}/check_pipeline.py

@@ -86,6 +86,7 @@ TEST_CASE("whole episodes from frames: no heap allocation, identical across layo
   s = concurrent_views->init(file.data(), file.size(), concurrent.data, concurrent.size);
   REQUIRE_MESSAGE(s.ok(), s.message);
   REQUIRE(serial_views->has_detector());
+  CHECK(std::string(serial_views->detector_precision()) == "fp32");
   CHECK_FALSE(serial_views->concurrent_views());
   CHECK(concurrent_views->concurrent_views());
 
@@ -135,4 +136,56 @@ TEST_CASE("whole episodes from frames: no heap allocation, identical across layo
   CHECK(concurrent_views->workspace_high_water() == lwit::agent_plan::kRequiredConcurrent);
   CHECK(lwit::kAgentWorkspaceBytes == lwit::agent_plan::align_up(lwit::agent_plan::kRequired));
   CHECK(lwit::kAgentConcurrentWorkspaceBytes == lwit::agent_plan::align_up(lwit::agent_plan::kRequiredConcurrent));
+}
+
+// Issue 14: the same Agent API on an int8 file (the int8 model fixture: its detector int8,
+// its policy fp32), the precision read from the file. Its detections are checked against
+// the simulation in tests/detector/test_detector_int8; here the whole episode runs without
+// a heap allocation in both layouts (the int8 bindings at the scratch's end, agent_plan.h)
+// and gives the same bytes for every layout and thread count.
+TEST_CASE("whole episodes from frames with an int8 file: no heap allocation, identical across layouts") {
+  lwit_io::MappedFile file;
+  std::string error;
+  REQUIRE_MESSAGE(file.open(std::string(LWIT_FIXTURES_DIR) + "/model_int8/model.lwt", &error), error);
+  Workspace minimum(lwit::kAgentWorkspaceBytes), concurrent(lwit::kAgentConcurrentWorkspaceBytes);
+  std::unique_ptr<lwit::Agent> serial_views(new lwit::Agent()), concurrent_views(new lwit::Agent());
+  lwit::Status s = serial_views->init(file.data(), file.size(), minimum.data, minimum.size);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  s = concurrent_views->init(file.data(), file.size(), concurrent.data, concurrent.size);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  CHECK(std::string(serial_views->detector_precision()) == "int8");
+  CHECK(std::string(serial_views->detector_kernel_body()) != "");
+  MESSAGE("int8 detector body: " << std::string(serial_views->detector_kernel_body()));
+  CHECK(concurrent_views->concurrent_views());
+
+  Frames episode;
+  load_frames("heat_potato", 2, &episode);
+  lwit::ThreadPool two(2);
+  struct Run {
+    const char* name;
+    lwit::Agent* agent;
+    lwit::Executor* executor;
+  };
+  const Run runs[] = {
+      {"minimum workspace, 1 thread", serial_views.get(), &lwit::serial_executor()},
+      {"minimum workspace, 2 threads", serial_views.get(), &two},
+      {"concurrent workspace, 2 threads", concurrent_views.get(), &two},
+  };
+  std::vector<uint8_t> reference;
+  for (const Run& run : runs) {
+    CAPTURE(run.name);
+    int64_t allocations = -1;
+    int masks = 0;
+    const std::vector<uint8_t> bytes = run_episode(*run.agent, episode, *run.executor, &allocations, &masks);
+    CHECK(allocations == 0);
+    CHECK(masks > 0);
+    if (reference.empty()) reference = bytes;
+    CHECK(bytes == reference);
+  }
+  MESSAGE("int8 workspace high water: minimum layout " << serial_views->workspace_high_water() << " of "
+                                                       << lwit::kAgentWorkspaceBytes << "; concurrent layout "
+                                                       << concurrent_views->workspace_high_water() << " of "
+                                                       << lwit::kAgentConcurrentWorkspaceBytes);
+  CHECK(serial_views->workspace_high_water() <= lwit::kAgentWorkspaceBytes);
+  CHECK(concurrent_views->workspace_high_water() <= lwit::kAgentConcurrentWorkspaceBytes);
 }

@@ -172,6 +172,12 @@ class LWIT_API Agent {
 
   bool initialised() const { return state_ != nullptr; }
   bool has_detector() const { return has_detector_; }
+  // The detector's precision, read from the weight file: "fp32" or "int8" ("" without a
+  // detector or before init); and the kernel body its layers run on this CPU for that
+  // precision ("avx512", "avx2", "plain", "neon" for fp32; kernels/int8's body names, e.g.
+  // "avx512bw", "avx512vnni", for int8). The policy runs fp32 in either file.
+  const char* detector_precision() const;
+  const char* detector_kernel_body() const;
   // The workspace holds two detector arenas (kAgentConcurrentWorkspaceBytes).
   bool concurrent_views() const { return concurrent_views_; }
   const ModelFile& model() const { return model_; }
