@@ -19,6 +19,8 @@
 #include "bench_peak.h"
 #include "core/arena.h"
 #include "detector/detector.h"
+#include "detector/int8/int8_detector.h"
+#include "kernels/int8/int8_dispatch.h"
 #include "lwit/thread_pool.h"
 #include "mapped_file.h"
 #include "npy.h"
@@ -314,11 +316,59 @@ void BM_DetectAllMasks(benchmark::State& state) {
   state.counters["masks"] = masks;
 }
 
+// The int8 model fixture (${build}/fixtures/model_int8/model.lwt, ctest -R fixtures_model_int8)
+// on the same frame: BM_DetectInt8 beside BM_Detect (the int8 body: kernels/int8's dispatch,
+// LWIT_INT8_ISA overrides it).
+struct Int8Setup {
+  lwit_io::MappedFile file;
+  lwit::ModelFile model;
+  lwit::DetectorWeights weights;
+  std::unique_ptr<lwit::Int8DetectorWeights> int8{new lwit::Int8DetectorWeights};
+  std::vector<unsigned char> workspace =
+      std::vector<unsigned char>(lwit::kDetectorArenaBytes + lwit::kMaskForArenaBytes + 64);
+  bool ok = false;
+  Int8Setup() {
+    std::string error;
+    if (!file.open(std::string(LWIT_FIXTURES_DIR) + "/model_int8/model.lwt", &error)) {
+      std::fprintf(stderr, "bench_detector: %s (run ctest -R fixtures_model_int8 first)\n", error.c_str());
+      return;
+    }
+    lwit::OpenOptions options;
+    options.verify_data_checksums = false;
+    lwit::Status st = model.open(file.data(), file.size(), options);
+    if (st.ok()) st = lwit::bind_detector(model, &weights, int8.get());
+    if (!st.ok()) std::fprintf(stderr, "bench_detector: int8: %s\n", st.message);
+    ok = st.ok();
+  }
+};
+
+void BM_DetectInt8(benchmark::State& state) {
+  LWIT_BENCH_SETUP(s);
+  static Int8Setup q;
+  if (!q.ok) {
+    state.SkipWithError("int8 fixture missing");
+    return;
+  }
+  int detections = 0;
+  for (auto _ : state) {
+    lwit::Arena a(q.workspace.data(), q.workspace.size() - 64);
+    lwit::ViewDetections d;
+    lwit::DetectorContext c;
+    const lwit::Status st = lwit::detect(q.weights, s.frame.u8(), a, ex, &d, &c);
+    if (!st.ok()) state.SkipWithError(st.message);
+    detections = d.count;
+    benchmark::DoNotOptimize(d.count);
+  }
+  state.counters["detections"] = detections;
+  state.SetLabel(lwit::kernels::int8_isa_name(lwit::kernels::active_int8_isa()));
+}
+
 }  // namespace
 
 #define LWIT_DETECTOR_BENCH(fn) \
   BENCHMARK(fn)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()
 LWIT_DETECTOR_BENCH(BM_Detect);
+LWIT_DETECTOR_BENCH(BM_DetectInt8);
 LWIT_DETECTOR_BENCH(BM_DetectAndOneMask);
 LWIT_DETECTOR_BENCH(BM_DetectAllMasks);
 LWIT_DETECTOR_BENCH(BM_RpnHead);
