@@ -206,13 +206,17 @@ Status linear(const LinearWeights& w, int rows, const float* x, bool relu, float
 
 }  // namespace
 
-Status run_box_head(const BoxHeadWeights& w, const FpnFeatures& features, const Proposals& proposals,
-                    Arena& arena, Executor& executor, BoxHeadOutputs* out) {
-  const int n = proposals.count;
-  out->count = n;
+void allocate_box_head_outputs(int count, Arena& arena, BoxHeadOutputs* out) {
+  out->count = count;
   out->features = arena.alloc<float>(std::size_t(kMaxProposals) * kF);
   out->class_logits = arena.alloc<float>(std::size_t(kMaxProposals) * kC);
   out->box_regression = arena.alloc<float>(std::size_t(kMaxProposals) * kC * 4);
+}
+
+Status run_box_head(const BoxHeadWeights& w, const FpnFeatures& features, const Proposals& proposals,
+                    Arena& arena, Executor& executor, BoxHeadOutputs* out) {
+  const int n = proposals.count;
+  allocate_box_head_outputs(n, arena, out);
   const ArenaScope temporaries(arena);  // the outputs above stay allocated
   ChannelsLastPyramid hwc;
   LWIT_RETURN_IF_ERROR(make_channels_last_pyramid(features, arena, executor, &hwc));

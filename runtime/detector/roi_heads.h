@@ -93,6 +93,10 @@ struct BoxHeadOutputs {
   float* box_regression = nullptr;  // [count][kC * 4]
 };
 
+// The three output arrays for kMaxProposals rows from `arena` (roi_heads_plan's kept rows),
+// out->count = count; the arena's failed() says whether they fit.
+void allocate_box_head_outputs(int count, Arena& arena, BoxHeadOutputs* out);
+
 // Allocates the three output arrays from `arena` (they stay allocated), then runs the
 // box branch over the proposals; temporaries are released before returning.
 Status run_box_head(const BoxHeadWeights& weights, const FpnFeatures& features,

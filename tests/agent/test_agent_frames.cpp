@@ -72,6 +72,30 @@ std::vector<uint8_t> run_episode(lwit::Agent& agent, const Frames& e, lwit::Exec
   return bytes;
 }
 
+// One agent and executor of a comparison.
+struct Run {
+  const char* name;
+  lwit::Agent* agent;
+  lwit::Executor* executor;
+};
+
+// Each run's whole episode: no heap allocation, the step's mask path covered, and the same
+// bytes as the first run's.
+template <std::size_t N>
+void check_runs(const Run (&runs)[N], const Frames& episode) {
+  std::vector<uint8_t> reference;
+  for (const Run& run : runs) {
+    CAPTURE(run.name);
+    int64_t allocations = -1;
+    int masks = 0;
+    const std::vector<uint8_t> bytes = run_episode(*run.agent, episode, *run.executor, &allocations, &masks);
+    CHECK(allocations == 0);
+    CHECK(masks > 0);
+    if (reference.empty()) reference = bytes;
+    CHECK(bytes == reference);
+  }
+}
+
 }  // namespace
 
 TEST_CASE("whole episodes from frames: no heap allocation, identical across layouts, threads, executors") {
@@ -96,11 +120,6 @@ TEST_CASE("whole episodes from frames: no heap allocation, identical across layo
   // Reports 2 threads but runs the items one by one in reverse order: a lane that depended
   // on another lane's order or grouping would show.
   lwit_test::ReverseExecutor reverse(2);
-  struct Run {
-    const char* name;
-    lwit::Agent* agent;
-    lwit::Executor* executor;
-  };
   const Run runs[] = {
       {"minimum workspace, 1 thread", serial_views.get(), &lwit::serial_executor()},
       {"minimum workspace, 2 threads", serial_views.get(), &two},
@@ -109,17 +128,7 @@ TEST_CASE("whole episodes from frames: no heap allocation, identical across layo
       {"concurrent workspace, 3 threads", concurrent_views.get(), &three},
       {"concurrent workspace, reverse-order lanes", concurrent_views.get(), &reverse},
   };
-  std::vector<uint8_t> reference;
-  for (const Run& run : runs) {
-    CAPTURE(run.name);
-    int64_t allocations = -1;
-    int masks = 0;
-    const std::vector<uint8_t> bytes = run_episode(*run.agent, episode, *run.executor, &allocations, &masks);
-    CHECK(allocations == 0);
-    CHECK(masks > 0);  // the step's mask path is covered
-    if (reference.empty()) reference = bytes;
-    CHECK(bytes == reference);
-  }
+  check_runs(runs, episode);
   MESSAGE("workspace high water: minimum layout ", serial_views->workspace_high_water(), " (plan ",
           lwit::agent_plan::kRequired, ", kAgentWorkspaceBytes ", lwit::kAgentWorkspaceBytes,
           "); concurrent layout ", concurrent_views->workspace_high_water(), " (plan ",
@@ -161,27 +170,12 @@ TEST_CASE("whole episodes from frames with an int8 file: no heap allocation, ide
   Frames episode;
   load_frames("heat_potato", 2, &episode);
   lwit::ThreadPool two(2);
-  struct Run {
-    const char* name;
-    lwit::Agent* agent;
-    lwit::Executor* executor;
-  };
   const Run runs[] = {
       {"minimum workspace, 1 thread", serial_views.get(), &lwit::serial_executor()},
       {"minimum workspace, 2 threads", serial_views.get(), &two},
       {"concurrent workspace, 2 threads", concurrent_views.get(), &two},
   };
-  std::vector<uint8_t> reference;
-  for (const Run& run : runs) {
-    CAPTURE(run.name);
-    int64_t allocations = -1;
-    int masks = 0;
-    const std::vector<uint8_t> bytes = run_episode(*run.agent, episode, *run.executor, &allocations, &masks);
-    CHECK(allocations == 0);
-    CHECK(masks > 0);
-    if (reference.empty()) reference = bytes;
-    CHECK(bytes == reference);
-  }
+  check_runs(runs, episode);
   MESSAGE("int8 workspace high water: minimum layout " << serial_views->workspace_high_water() << " of "
                                                        << lwit::kAgentWorkspaceBytes << "; concurrent layout "
                                                        << concurrent_views->workspace_high_water() << " of "

@@ -34,6 +34,7 @@
 #include "detector/detector.h"
 #include "detector/int8/int8_detector.h"
 #include "heads_fixture.h"
+#include "int8_bodies.h"
 #include "kernels/int8/int8_dispatch.h"
 #include "lwit/thread_pool.h"
 
@@ -129,15 +130,6 @@ Pass run_pass(const std::vector<uint8_t>& frame, lwit::Executor& ex, lwit_test::
   return p;
 }
 
-std::vector<Int8Isa> bodies() {
-  std::vector<Int8Isa> v;
-  for (Int8Isa isa : {Int8Isa::kPlain, Int8Isa::kAvx2, Int8Isa::kAvxVnni, Int8Isa::kAvx512Bw,
-                      Int8Isa::kAvx512Vnni, Int8Isa::kNeon, Int8Isa::kNeonDot}) {
-    if (lwit::kernels::int8_isa_available(isa)) v.push_back(isa);
-  }
-  return v;
-}
-
 struct Worst {
   double iou = 1.0, score = 0.0, feature = 0.0, mask = 1.0;
   int detections = 0, reordered = 0, regridded = 0, masks = 0;
@@ -212,7 +204,7 @@ TEST_CASE("the int8 detector agrees with lwit.int8_reference's simulation, every
     INFO("view " << v.dir << " (" << v.name << ")");
     const std::vector<uint8_t> frame = load_frame(v);
     std::unique_ptr<Pass> first;
-    for (Int8Isa isa : bodies()) {
+    for (Int8Isa isa : int8_test::bodies()) {
       CAPTURE(lwit::kernels::int8_isa_name(isa));
       REQUIRE(lwit::kernels::set_int8_isa(isa));
       for (lwit::Executor* ex : executors) {

@@ -27,6 +27,7 @@
 #include "detector/int8/int8_trunk.h"
 #include "detector/int8/int8_trunk_plan.h"
 #include "detector/trunk_plan.h"
+#include "int8_bodies.h"
 #include "kernels/int8/int8_dispatch.h"
 #include "lwit/model_file.h"
 #include "lwit/thread_pool.h"
@@ -201,15 +202,6 @@ void check_equal(const std::vector<Tap>& taps) {
   }
 }
 
-std::vector<Int8Isa> bodies() {
-  std::vector<Int8Isa> v;
-  for (Int8Isa isa : {Int8Isa::kPlain, Int8Isa::kAvx2, Int8Isa::kAvxVnni, Int8Isa::kAvx512Bw,
-                      Int8Isa::kAvx512Vnni, Int8Isa::kNeon, Int8Isa::kNeonDot}) {
-    if (lwit::kernels::int8_isa_available(isa)) v.push_back(isa);
-  }
-  return v;
-}
-
 // Runs check(executor) on every int8 body at 1, 2 and 3 threads, then restores the
 // dispatched body.
 template <typename F>
@@ -217,7 +209,7 @@ void on_every_body(F&& check) {
   static lwit::ThreadPool one(1), two(2), three(3);
   lwit::Executor* executors[] = {&one, &two, &three};
   const Int8Isa dispatched = lwit::kernels::active_int8_isa();
-  for (Int8Isa isa : bodies()) {
+  for (Int8Isa isa : int8_test::bodies()) {
     CAPTURE(lwit::kernels::int8_isa_name(isa));
     REQUIRE(lwit::kernels::set_int8_isa(isa));
     for (lwit::Executor* ex : executors) {

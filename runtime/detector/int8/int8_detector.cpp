@@ -70,10 +70,7 @@ Status int8_propose(const DetectorWeights& w, const float* image, Arena& arena, 
 Status int8_run_box_head(const DetectorWeights& w, const FpnFeatures& pyramid, const Proposals& proposals,
                          Arena& arena, Executor& ex, BoxHeadOutputs* out) {
   const int n = proposals.count;
-  out->count = n;
-  out->features = arena.alloc<float>(std::size_t(kMaxProposals) * kF);
-  out->class_logits = arena.alloc<float>(std::size_t(kMaxProposals) * kC);
-  out->box_regression = arena.alloc<float>(std::size_t(kMaxProposals) * kC * 4);
+  allocate_box_head_outputs(n, arena, out);
   const ArenaScope temporaries(arena);  // the outputs above stay allocated
   ChannelsLastPyramid hwc;
   if (arena.failed()) return too_small("int8 box head", kInt8DetectorBoxesArenaBytes);
