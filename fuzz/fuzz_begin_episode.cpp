@@ -10,8 +10,8 @@
 #include "fuzz_util.h"
 #include "lwit/executor.h"
 #include "lwit/policy.h"
-#include "policy/tokenizer.h"
 #include "status_check.h"
+#include "token_check.h"
 
 namespace {
 
@@ -42,36 +42,14 @@ Bound& bound() {
   return *b;
 }
 
-void check_tokens(const std::string& text) {
-  lwit::TokenSpan spans[lwit::kTMax];
-  const int n = lwit::tokenize(text.c_str(), spans, lwit::kTMax);
-  lwit_fuzz::check(n >= 0, "tokenize: negative count");
-  const std::size_t len = std::strlen(text.c_str());
-  uint64_t end = 0;
-  for (int i = 0; i < n && i < lwit::kTMax; ++i) {
-    lwit_fuzz::check(spans[i].length > 0 && spans[i].offset >= end &&
-                         uint64_t{spans[i].offset} + spans[i].length <= len,
-                     "tokenize: a span is empty, overlaps the previous one or leaves the text");
-    end = uint64_t{spans[i].offset} + spans[i].length;
-  }
-}
-
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
   Bound& b = bound();
-  // Lines of the input (a NUL inside a line ends that C string early, as it would for a caller).
-  std::vector<std::string> lines(1);
-  for (std::size_t i = 0; i < size; ++i) {
-    if (data[i] == '\n') {
-      lines.emplace_back();
-    } else {
-      lines.back().push_back(static_cast<char>(data[i]));
-    }
-  }
+  const std::vector<std::string> lines = lwit_fuzz::split_lines(data, size);
   std::vector<const char*> instructions;
   for (std::size_t i = 1; i < lines.size(); ++i) instructions.push_back(lines[i].c_str());
-  for (const std::string& l : lines) check_tokens(l);
+  for (const std::string& l : lines) lwit_fuzz::check_tokens(l);
 
   lwit::Policy policy = b.policy;  // shares the tables (read only)
   const int count = static_cast<int>(instructions.size());

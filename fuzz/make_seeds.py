@@ -138,14 +138,14 @@ def episode_seeds(fixtures, out, files):
     put(files, "rgb.png", test_images()["rgb.png"])
 
 
-def text_seeds(fixtures, out):
-    """Goal and instructions, one a line (fuzz_begin_episode's input)."""
+def text_seeds(fixtures, out, cases=4):
+    """Goal and instructions, one a line (fuzz_begin_episode's and fuzz_tokenizer's input);
+    the first `cases` of the tokenizer fixture's cases (None: all)."""
     docs = [json.loads((ep / "episode.json").read_text()) for ep in sorted(EXAMPLES.iterdir())]
     docs += [json.loads((ep / "episode.json").read_text()) for ep in fixture_episodes(fixtures)]
     for i, doc in enumerate(docs):
         put(out, f"episode_{i}.txt", "\n".join([doc["goal"]] + doc["instructions"]))
-    cases = json.loads((fixtures / "policy" / "tokenizer_cases.json").read_text())
-    for i, case in enumerate(cases[:4]):  # few: each begin_episode is seconds under the sanitizers
+    for i, case in enumerate(json.loads((fixtures / "policy" / "tokenizer_cases.json").read_text())[:cases]):
         put(out, f"tokenizer_{i}.txt", case["text"] + "\n" + case["text"])
 
 
@@ -183,7 +183,8 @@ def main(fixtures, out):
     npy_seeds(fixtures, out / "fuzz_npy")
     image_seeds(out / "fuzz_image")
     episode_seeds(fixtures, out / "fuzz_episode", out / "episode_files")
-    text_seeds(fixtures, out / "fuzz_begin_episode")
+    text_seeds(fixtures, out / "fuzz_begin_episode")  # few cases: each input is seconds under the sanitizers
+    text_seeds(fixtures, out / "fuzz_tokenizer", cases=None)
     detection_seeds(fixtures, out / "fuzz_step_detections")
     print(f"seed corpora written to {out}")
 

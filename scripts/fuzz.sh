@@ -14,7 +14,7 @@ seconds=${1:-60}
 shift || true
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(fuzz_model_file fuzz_json fuzz_npy fuzz_image fuzz_episode
-                                      fuzz_begin_episode fuzz_step_detections)
+                                      fuzz_tokenizer fuzz_begin_episode fuzz_step_detections)
 build=$(realpath -m "${LWIT_FUZZ_BUILD_DIR:-build-fuzz}")
 py=/usr/bin/python3
 
