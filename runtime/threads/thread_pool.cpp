@@ -45,6 +45,11 @@ ThreadPool::ThreadPool(int threads) {
     }
     ++threads_;
   }
+  // Wait until every worker runs its loop: a thread's start-up (the C library's and, under
+  // ASan, the sanitizer's per-thread set-up, which allocates) then happens inside the
+  // constructor, never during the first parallel_for.
+  std::unique_lock<std::mutex> lock(mutex_);
+  work_done_.wait(lock, [this] { return started_ == threads_ - 1; });
 }
 
 ThreadPool::~ThreadPool() {
@@ -99,6 +104,11 @@ void ThreadPool::parallel_for(int64_t n, int64_t grain, RangeFn fn, void* ctx) {
 }
 
 void ThreadPool::worker_loop(int index) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++started_;
+  }
+  work_done_.notify_all();
   uint64_t seen = 0;
   for (;;) {
     // Wait for a new generation: spin a little, then sleep.

@@ -36,9 +36,8 @@ set_tests_properties(fixtures_int8_trunk PROPERTIES
   ENVIRONMENT "PYTHONPATH=${LWIT_CONVERTERS_DIR}" TIMEOUT 600)
 lwit_add_doctest(test_int8_trunk SOURCES test_int8_trunk.cpp LIBS lwit_io lwit_threads LABELS "detector;int8"
                  FIXTURES "model_ref;model_int8_ref;int8_trunk_ref")
-# Under ASan+UBSan it took 548 s beside the other tests (145 s alone), and its box-head case
-# once counted 9 heap allocations there (0 in the plain build at 1/2/3 threads; not yet
-# explained): it runs in the plain build only, like the other slow tests.
+# Under ASan+UBSan it took 548 s beside the other tests (145 s alone): it runs in the plain
+# build only, like the other slow tests (its int8 kernels run sanitized in test_int8_kernels).
 if(LWIT_SANITIZE AND TEST test_int8_trunk)
   set_tests_properties(test_int8_trunk PROPERTIES LABELS "detector;int8;slow")
 endif()

@@ -54,8 +54,18 @@ extern "C" int __sanitizer_install_malloc_and_free_hooks(
     void (*malloc_hook)(const volatile void*, size_t), void (*free_hook)(const volatile void*));
 #endif
 
+extern "C" void __sanitizer_print_stack_trace();
+
 namespace {
-void malloc_hook(const volatile void*, size_t) { lwit_test::note_allocation(); }
+// LWIT_TRACE_ALLOCATIONS=1: each counted allocation's stack on stderr (to find the caller).
+const bool g_trace = [] {
+  const char* e = std::getenv("LWIT_TRACE_ALLOCATIONS");
+  return e && *e == '1';
+}();
+void malloc_hook(const volatile void*, size_t) {
+  if (g_trace && lwit_test::g_counting.load(std::memory_order_relaxed)) __sanitizer_print_stack_trace();
+  lwit_test::note_allocation();
+}
 void free_hook(const volatile void*) {}
 struct InstallHooks {
   InstallHooks() { __sanitizer_install_malloc_and_free_hooks(malloc_hook, free_hook); }

@@ -70,6 +70,7 @@ class LWIT_API ThreadPool final : public Executor {
   Job job_;
   std::atomic<uint64_t> generation_{0};
   std::atomic<int64_t> pending_{0};  // worker chunks of the current job not yet done
+  int started_ = 0;                  // workers inside worker_loop (the constructor waits for all)
   bool stop_ = false;
 };
 
