@@ -69,13 +69,18 @@ const char* channels_name(int channels) {
   return channels == 1 ? "grayscale" : channels == 2 ? "grayscale+alpha" : "RGBA";
 }
 
-// False when a JPEG's DHT segment declares more than 256 Huffman codes in one table.
-// Debian's stb_image (git 2022-09-08) then writes past its 257-entry size list (found by
-// fuzz/fuzz_image.cpp), before SOF (in stbi_info already) as well as between scans, so every
-// marker segment of the file is walked the way stb_image finds them.
-bool jpeg_huffman_tables_fit(const std::vector<uint8_t>& d) {
+// Why Debian's stb_image (git 2022-09-08) would read outside its Huffman tables on this
+// JPEG, or nullptr. Both found by fuzz/fuzz_image.cpp: (1) a DHT table of more than 256
+// codes writes past its 257-entry size list, before SOF (in stbi_info already) as well as
+// between scans; (2) a scan whose table selector names a table no earlier DHT defined
+// decodes with an uninitialised table (stb_image mallocs its decoder state). Every marker
+// segment is walked the way stb_image finds them, in file order.
+const char* jpeg_huffman_problem(const std::vector<uint8_t>& d) {
+  bool defined[2][4] = {};  // [DC, AC][table id]: stb_image refuses ids above 3 itself
+  bool progressive = false;
   std::size_t i = 0;
   const std::size_t n = d.size();
+  const auto at = [&](std::size_t k) -> int { return k < n ? d[k] : 0; };  // stb reads 0 past the end
   while (i < n) {
     if (d[i++] != 0xFF) continue;  // entropy-coded data between markers
     while (i < n && d[i] == 0xFF) ++i;
@@ -86,6 +91,20 @@ bool jpeg_huffman_tables_fit(const std::vector<uint8_t>& d) {
     if (i + 2 > n) break;
     long left = (long(d[i]) << 8 | d[i + 1]) - 2;
     i += 2;
+    if (m == 0xC2) progressive = true;
+    if (m == 0xDA) {
+      // SOS: count, (component, DC << 4 | AC) per component, Ss, Se, Ah << 4 | Al. A
+      // progressive DC scan uses the DC tables (its refinement none), an AC scan the AC
+      // tables; a sequential scan both.
+      const int count = at(i), ss = at(i + 1 + 2 * count), ah = at(i + 3 + 2 * count) >> 4;
+      const bool dc = !progressive || (ss == 0 && ah == 0), ac = !progressive || ss > 0;
+      for (int c = 0; c < count && c < 4; ++c) {
+        const int q = at(i + 2 + 2 * c), td = q >> 4, ta = q & 15;
+        if ((dc && td < 4 && !defined[0][td]) || (ac && ta < 4 && !defined[1][ta])) {
+          return "a JPEG scan uses a Huffman table the file does not define";
+        }
+      }
+    }
     if (m != 0xC4) {
       if (left > 0) i += std::size_t(left);
       continue;
@@ -95,12 +114,14 @@ bool jpeg_huffman_tables_fit(const std::vector<uint8_t>& d) {
     while (left > 0 && i < n) {
       int codes = 0;
       for (int k = 1; k <= 16 && i + k < n; ++k) codes += d[i + k];
-      if (codes > 256) return false;
+      if (codes > 256) return "a JPEG Huffman table has more than 256 codes";
+      const int tc = d[i] >> 4, th = d[i] & 15;
+      if (tc <= 1 && th <= 3) defined[tc][th] = true;
       i += 17 + std::size_t(codes);
       left -= 17 + codes;
     }
   }
-  return true;
+  return nullptr;
 }
 
 // stb_image's failure reason, printable ASCII only: some reasons hold bytes of the file
@@ -125,8 +146,9 @@ bool decode_rgb_image(const std::vector<uint8_t>& data, const std::string& path,
   }
   // Before stb_image reads anything: its header scan (stbi_info) already builds the Huffman
   // tables that come before SOF.
-  if (!png && !jpeg_huffman_tables_fit(data)) {
-    *error = path + ": not a readable image (a JPEG Huffman table has more than 256 codes)";
+  const char* huffman = png ? nullptr : jpeg_huffman_problem(data);
+  if (huffman != nullptr) {
+    *error = path + ": not a readable image (" + huffman + ")";
     return false;
   }
   // The header first: the size and channels are checked before anything is decoded.

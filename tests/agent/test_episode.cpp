@@ -166,6 +166,30 @@ TEST_CASE("images: other formats are refused by signature, the size before decod
     CHECK(error == dht + ": not a readable image (a JPEG Huffman table has more than 256 codes)");
   }
 
+  // A progressive JPEG whose AC scan selects a Huffman table that no DHT defined: stb_image
+  // decodes it with its uninitialised table (an index out of bounds, UBSan). Valid baseline
+  // and progressive JPEGs (tests/agent/data, PIL quality 30) still load.
+  const std::string undefined = LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_image/jpeg_scan_undefined_huffman_table.jpg";
+  CHECK_FALSE(lwit_io::load_frame_image(undefined, &back, &error));
+  CHECK(error == undefined + ": not a readable image (a JPEG scan uses a Huffman table the file does not define)");
+  for (const char* name : {"gradient_baseline.jpg", "gradient_progressive.jpg"}) {
+    const std::string jpeg = std::string(LWIT_SOURCE_DIR "/tests/agent/data/") + name;
+    CAPTURE(jpeg);
+    CHECK_MESSAGE(lwit_io::load_frame_image(jpeg, &back, &error), error);
+    CHECK(back.width == 300);
+    CHECK(back.height == 300);
+    // PIL's gradient (x, y, x + y mod 256) within JPEG's loss at quality 30.
+    double err = 0;
+    for (int y = 0; y < 300; ++y) {
+      for (int x = 0; x < 300; ++x) {
+        const uint8_t* p = &back.pixels[(std::size_t(y) * 300 + x) * 3];
+        err += std::abs(p[0] - x % 256) + std::abs(p[1] - y % 256) + std::abs(p[2] - (x + y) % 256);
+      }
+    }
+    MESSAGE(std::string(name) << ": mean abs difference from the gradient " << err / (300.0 * 300 * 3));
+    CHECK(err / (300.0 * 300 * 3) < 16);
+  }
+
   // An unknown critical PNG chunk, whose type bytes stb_image's reason would quote: the
   // chunk walk (check_png_bounds) refuses the file first, in one printable line.
   const std::string chunk = LWIT_SOURCE_DIR "/fuzz/regressions/fuzz_image/png_chunk_type_in_message.png";
