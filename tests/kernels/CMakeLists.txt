@@ -76,3 +76,20 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND CMAKE_NM)
     -P ${CMAKE_CURRENT_SOURCE_DIR}/check_body_symbols.cmake)
   set_tests_properties(test_int8_body_symbols PROPERTIES LABELS "kernels;unit")
 endif()
+
+# The integer LSTM cell (issue 14) vs lwit.int8_lstm's simulation, bit for bit, on every int8
+# body the CPU has at 1/2/3 threads. Unlike the tests above it reads a Python fixture
+# (int8_lstm_ref: ${LWIT_FIXTURES_DIR}/int8_lstm, lwit.fixtures.int8_lstm), so it needs lwit_io.
+add_test(NAME fixtures_int8_lstm
+  COMMAND ${LWIT_PYTHON} -m lwit.fixtures.int8_lstm ${LWIT_FIXTURES_DIR}/int8_lstm)
+set_tests_properties(fixtures_int8_lstm PROPERTIES FIXTURES_SETUP int8_lstm_ref
+  LABELS "python;fixtures" ENVIRONMENT "PYTHONPATH=${LWIT_CONVERTERS_DIR}" TIMEOUT 300)
+lwit_add_doctest(test_int8_lstm SOURCES test_int8_lstm.cpp LIBS lwit_io lwit_threads
+  LABELS "kernels;int8" FIXTURES int8_lstm_ref)
+if(TARGET test_int8_lstm)
+  target_include_directories(test_int8_lstm PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+    ${PROJECT_SOURCE_DIR}/tests/detector)
+endif()
+# The scheme's agreement with the fp32 torch LSTMCell on the fixture policy's own inputs
+# (printed: relative error of h after 1 and 20 steps).
+lwit_add_pytest(test_int8_lstm_agreement ${CMAKE_CURRENT_SOURCE_DIR}/int8_lstm_agreement.py)
