@@ -14,7 +14,7 @@ endfunction()
 
 # h3a: GEMM / conv2d on the detector's shapes; backbone + FPN on one view (needs the test
 # fixtures: ctest -R fixtures_model).
-lwit_add_bench(bench_kernels SOURCES bench_kernels.cpp bench_int8.cpp LIBS lwit_threads)
+lwit_add_bench(bench_kernels SOURCES bench_kernels.cpp bench_int8.cpp bench_int8_lstm.cpp LIBS lwit_threads)
 lwit_add_bench(bench_trunk SOURCES bench_trunk.cpp LIBS lwit_io lwit_threads)
 
 # h4: the policy (needs the policy fixtures: ctest -R fixtures_policy).

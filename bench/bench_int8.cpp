@@ -18,6 +18,7 @@
 #endif
 
 #include "core/arena.h"
+#include "int8_select.h"
 #include "kernels/int8/int8_dispatch.h"
 #include "kernels/int8/int8_gemm.h"
 #include "lwit/thread_pool.h"
@@ -102,19 +103,6 @@ void set_int8_rate(benchmark::State& state, double macs, int threads) {
                                                   benchmark::Counter::kIsIterationInvariantRate);
 }
 
-// The body LWIT_INT8_ISA names (else the dispatched one); false when unavailable.
-bool select_body(benchmark::State& state) {
-  const char* name = std::getenv("LWIT_INT8_ISA");
-  Int8Isa isa = lwit::kernels::best_int8_isa();
-  if (name && *name && (!lwit::kernels::int8_isa_from_name(name, &isa) || !lwit::kernels::set_int8_isa(isa))) {
-    state.SkipWithError("LWIT_INT8_ISA: body not available on this build/CPU");
-    return false;
-  }
-  lwit::kernels::set_int8_isa(isa);
-  state.SetLabel(lwit::kernels::int8_isa_name(isa));
-  return true;
-}
-
 #if defined(__x86_64__)
 // The loop's one-core rate (iterations of `instructions` x 64 MACs) where `available`.
 template <typename Loop>
@@ -191,7 +179,7 @@ void time_int8(benchmark::State& state, double macs, int threads, const std::vec
 // args: out features, batch rows, K, threads. FC as the box head runs it: x [rows x K] u8,
 // out [rows x features] u8 (transposed store), ReLU.
 void BM_Int8Fc(benchmark::State& state) {
-  if (!select_body(state)) return;
+  if (!lwit_bench::select_int8_body(state)) return;
   const int M = int(state.range(0)), N = int(state.range(1)), K = int(state.range(2));
   lwit::ThreadPool pool(int(state.range(3)));
   Operands op(M, K);
@@ -210,7 +198,7 @@ void BM_Int8Fc(benchmark::State& state) {
 
 // args: M, N, K, threads: X a plain u8 [K x N] (a conv's GEMM without the im2col).
 void BM_Int8Gemm(benchmark::State& state) {
-  if (!select_body(state)) return;
+  if (!lwit_bench::select_int8_body(state)) return;
   const int M = int(state.range(0)), N = int(state.range(1)), K = int(state.range(2));
   lwit::ThreadPool pool(int(state.range(3)));
   Operands op(M, K);
@@ -227,7 +215,7 @@ void BM_Int8Gemm(benchmark::State& state) {
 
 // args: in_c, hw, out_c, kernel, stride, threads (conv2d's BM_Conv2d arguments).
 void BM_Int8Conv2d(benchmark::State& state) {
-  if (!select_body(state)) return;
+  if (!lwit_bench::select_int8_body(state)) return;
   const int c = int(state.range(0)), hw = int(state.range(1)), o = int(state.range(2));
   const int k = int(state.range(3)), s = int(state.range(4));
   lwit::ThreadPool pool(int(state.range(5)));
