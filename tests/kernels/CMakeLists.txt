@@ -36,7 +36,7 @@ lwit_add_doctest(test_kernels_softmax SOURCES test_softmax.cpp LABELS "kernels;u
 # test_int8_kernels runs every body the build and CPU have (and the VNNI bodies' loops with
 # vpdpbusd emulated, tests/kernels/int8_bodies_emulated.cpp); test_int8_<body> runs one body
 # (LWIT_INT8_ISA), skipped (77) when this CPU lacks it.
-set(LWIT_INT8_TEST_SOURCES test_int8_gemm.cpp test_int8_conv.cpp test_int8_isa.cpp
+set(LWIT_INT8_TEST_SOURCES test_int8_gemm.cpp test_int8_conv.cpp test_int8_isa.cpp test_int8_lstm_bodies.cpp
   int8_test_util.cpp)
 lwit_add_doctest(test_int8_kernels SOURCES ${LWIT_INT8_TEST_SOURCES} LIBS lwit_threads
   LABELS "kernels;unit")
