@@ -14,7 +14,9 @@ One step of torch.nn.LSTMCell (gates i, f, g, o) in TFLite's integer manner:
 - h' = o * tanh(c') as Q0.30, requantised to h's u8 codes by one multiplier and shift."""
 import numpy as np
 
-from .int8_layers import Activation, quantize_bias, quantize_weight, weight_scales
+from . import lwt_format
+from .int8_layers import (Activation, activation_tensors, quantize_bias, quantize_weight,
+                          read_activation, weight_scales)
 from .int8_scheme import int8_gemm, quantize_multiplier
 
 GATE_FRAC = 12  # gate pre-activations: Q3.12, i.e. [-8, 8)
@@ -132,6 +134,45 @@ class Int8LstmCell:
             hs.append(h)
             cs.append(c)
         return np.stack(hs), np.stack(cs)
+
+    def tensors(self, cell, w_ih, w_hh, bias):
+        """{name: array} and {name: layout} a file would hold for this cell (FORMAT.md
+        "Integer LSTM"): cell is the cell's prefix (e.g. adec.lstm, enc_goal.l0), w_ih / w_hh
+        / bias the names of its weights and of the stored bias (e.g. adec.lstm.weight_ih,
+        adec.lstm.weight_hh, adec.lstm.bias_hh)."""
+        out = {}
+        for x, q, scale, mult, shift in ((w_ih, self.w_ih, self.ih_scale, self.ih_mult, self.ih_shift),
+                                         (w_hh, self.w_hh, self.hh_scale, self.hh_mult, self.hh_shift)):
+            out[x] = q
+            out[f"{x}.scale"] = scale
+            out[f"{x}.multiplier"] = mult
+            out[f"{x}.shift"] = shift
+            out[f"{x}.row_sums"] = q.astype(np.int64).sum(axis=1).astype(np.int32)
+        out[bias] = self.bias
+        out.update(activation_tensors(f"{cell}.input", self.act_x))
+        out.update(activation_tensors(f"{cell}.output", self.act_h))
+        out[f"{cell}.output.multiplier"] = np.array([self.h_mult], np.int32)
+        out[f"{cell}.output.shift"] = np.array([self.h_shift], np.int32)
+        out[f"{cell}.cell.shift"] = np.array([self.cell_shift], np.int32)
+        return out, {w_ih: lwt_format.LAYOUT_INT8_ROWS4, w_hh: lwt_format.LAYOUT_INT8_ROWS4}
+
+    @staticmethod
+    def from_tensors(tensors, cell, w_ih, w_hh, bias):
+        """The cell a file's tensors describe (the inverse of tensors(); the simulation then
+        reads its scales and multipliers from the file, as the int8 reference must)."""
+        q = Int8LstmCell.__new__(Int8LstmCell)
+        q.w_ih, q.w_hh = np.asarray(tensors[w_ih], np.int8), np.asarray(tensors[w_hh], np.int8)
+        q.hidden, q.input = q.w_hh.shape[1], q.w_ih.shape[1]
+        q.ih_scale, q.hh_scale = tensors[f"{w_ih}.scale"], tensors[f"{w_hh}.scale"]
+        q.ih_mult, q.ih_shift = tensors[f"{w_ih}.multiplier"], tensors[f"{w_ih}.shift"]
+        q.hh_mult, q.hh_shift = tensors[f"{w_hh}.multiplier"], tensors[f"{w_hh}.shift"]
+        q.bias = tensors[bias]
+        q.act_x, q.act_h = read_activation(tensors, f"{cell}.input"), read_activation(tensors, f"{cell}.output")
+        q.h_mult, q.h_shift = int(tensors[f"{cell}.output.multiplier"][0]), int(tensors[f"{cell}.output.shift"][0])
+        q.cell_shift = int(tensors[f"{cell}.cell.shift"][0])
+        if not CELL_SHIFT_RANGE[0] <= q.cell_shift <= CELL_SHIFT_RANGE[1]:
+            raise ValueError(f"{cell}.cell.shift: {q.cell_shift} outside {list(CELL_SHIFT_RANGE)}")
+        return q
 
     # Real values <-> codes of x, h and c.
     def quantize_x(self, x):

@@ -93,3 +93,5 @@ endif()
 # The scheme's agreement with the fp32 torch LSTMCell on the fixture policy's own inputs
 # (printed: relative error of h after 1 and 20 steps).
 lwit_add_pytest(test_int8_lstm_agreement ${CMAKE_CURRENT_SOURCE_DIR}/int8_lstm_agreement.py)
+# Its file tensors (FORMAT.md "Integer LSTM") through a weight file and back, steps equal.
+lwit_add_pytest(test_int8_lstm_tensors ${CMAKE_CURRENT_SOURCE_DIR}/int8_lstm_tensors.py)
