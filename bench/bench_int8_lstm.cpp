@@ -1,6 +1,6 @@
 // The integer LSTM cell (kernels/int8/int8_lstm_cell.h) beside the fp32 lstm_cell on the
 // policy's shapes (H = 512; I = 512: the instruction decoder, 1155: the action decoder), one
-// step at 1 thread by default. Linked into bench_kernels; LWIT_INT8_ISA=name picks the int8
+// step at 1 thread by default; and int8_lstm_cells on 8 of the encoders' cells (E = 300) at once. Linked into bench_kernels; LWIT_INT8_ISA=name picks the int8
 // body (the label names it). Weights and inputs are arbitrary but in range: the time of
 // both cells does not depend on the values.
 #include <benchmark/benchmark.h>
@@ -29,11 +29,11 @@ std::vector<int8_t> s8_rows(int M, int K, uint32_t seed, std::vector<int32_t>* s
   return w;
 }
 
-// args: I, H, threads.
+// args: I, H, batch (int8_lstm_cells of that many cells; 1: int8_lstm_cell), threads.
 void BM_Int8LstmCell(benchmark::State& state) {
-  const int I = int(state.range(0)), H = int(state.range(1));
+  const int I = int(state.range(0)), H = int(state.range(1)), batch = int(state.range(2));
   if (!lwit_bench::select_int8_body(state)) return;
-  lwit::ThreadPool pool(int(state.range(2)));
+  lwit::ThreadPool pool(int(state.range(3)));
   std::vector<int32_t> sums_ih, sums_hh, mult(4 * H, 1 << 30), shift(4 * H, 36), bias(4 * H, 100);
   const auto w_ih = s8_rows(4 * H, I, 1, &sums_ih), w_hh = s8_rows(4 * H, H, 2, &sums_hh);
   lwit::Int8LstmCellWeights w;
@@ -49,12 +49,13 @@ void BM_Int8LstmCell(benchmark::State& state) {
   w.h_multiplier = 1 << 30;
   w.h_shift = 53;
   w.cell_shift = 12;
-  std::vector<uint8_t> x(std::size_t(I), 77), h(std::size_t(H), 128);
-  std::vector<int16_t> c(std::size_t(H), 0);
-  std::vector<unsigned char> storage(lwit::int8_lstm_cell_scratch_bytes(H) + 64);
+  std::vector<uint8_t> x(std::size_t(I) * batch, 77), h(std::size_t(H) * batch, 128);
+  std::vector<int16_t> c(std::size_t(H) * batch, 0);
+  std::vector<unsigned char> storage(lwit::int8_lstm_cell_scratch_bytes(H, batch) + 64);
   lwit::Arena arena(storage.data(), storage.size());
   for (auto _ : state) {
-    const lwit::Status st = lwit::int8_lstm_cell(w, x.data(), h.data(), c.data(), h.data(), c.data(), arena, pool);
+    const lwit::Status st = lwit::int8_lstm_cells(w, batch, x.data(), h.data(), c.data(), h.data(),
+                                                  c.data(), arena, pool);
     if (!st.ok()) {
       state.SkipWithError(st.message);
       return;
@@ -83,5 +84,6 @@ void BM_LstmCell(benchmark::State& state) {
 
 BENCHMARK(BM_LstmCell)->ArgNames({"I", "H", "threads"})->Args({512, 512, 1})->Args({1155, 512, 1})
     ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Int8LstmCell)->ArgNames({"I", "H", "threads"})->Args({512, 512, 1})->Args({1155, 512, 1})
+BENCHMARK(BM_Int8LstmCell)->ArgNames({"I", "H", "batch", "threads"})->Args({512, 512, 1, 1})
+    ->Args({1155, 512, 1, 1})->Args({300, 512, 8, 1})  // 8 encoder sequences side by side
     ->Unit(benchmark::kMicrosecond);

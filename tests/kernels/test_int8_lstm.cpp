@@ -2,7 +2,8 @@
 // lwit.fixtures.int8_lstm): every step's h codes and int16 cell state of a sequence, on odd
 // shapes (I=37, H=19), the fixture policy's d=512 action decoder (I=1155) and two
 // saturating cases (codes at 0/255, c at the int16 extremes, gate sums beyond int16), on
-// every int8 body this CPU has, at 1, 2 and 3 threads and in reversed work order; a zero
+// every int8 body this CPU has, at 1, 2 and 3 threads and in reversed work order; the
+// batched form (int8_lstm_cells) on the sequence's steps side by side; a zero
 // input (x == nullptr) equal to the simulation's and to x at its zero point; no heap
 // allocation; and the tables equal the simulation's.
 #include <doctest/doctest.h>
@@ -109,9 +110,9 @@ const Case& load_case(const char* name) {
   return k;
 }
 
-// The arena of one call: exactly int8_lstm_cell_scratch_bytes(H).
+// The arena of one call: exactly int8_lstm_cell_scratch_bytes(H, batch).
 struct Scratch : lwit_test::TestArena {
-  explicit Scratch(int H) : TestArena(lwit::int8_lstm_cell_scratch_bytes(H)) {}
+  explicit Scratch(int H, int batch = 1) : TestArena(lwit::int8_lstm_cell_scratch_bytes(H, batch)) {}
 };
 
 std::vector<lwit::kernels::Int8Isa> available_bodies() {
@@ -194,6 +195,35 @@ TEST_CASE("int8_lstm_cell equals lwit.int8_lstm bit for bit, every body, 1/2/3 t
         CHECK(first_difference(c.data(), k.c.data() + std::size_t(t) * k.H, k.H) == -1);
       }
       CHECK(scratch.arena.used() == 0);
+    });
+  }
+}
+
+TEST_CASE("int8_lstm_cells: a batch of the sequence's steps, one per row, equals the simulation") {
+  for (const char* name : kCases) {
+    CAPTURE(name);
+    const Case& k = load_case(name);
+    // Row t: step t's input and the state before it (h0/c0, else the reference's step t-1).
+    std::vector<uint8_t> h(std::size_t(k.T) * k.H);
+    std::vector<int16_t> c(std::size_t(k.T) * k.H);
+    std::memcpy(h.data(), k.h0.data(), std::size_t(k.H));
+    std::memcpy(c.data(), k.c0.data(), std::size_t(k.H) * 2);
+    std::memcpy(h.data() + k.H, k.h.data(), std::size_t(k.T - 1) * k.H);
+    std::memcpy(c.data() + k.H, k.c.data(), std::size_t(k.T - 1) * k.H * 2);
+    Scratch scratch(k.H, k.T);
+    on_every_body([&](lwit::Executor& ex) {
+      std::vector<uint8_t> h_out(h.size());
+      std::vector<int16_t> c_out(c.size());
+      lwit::Status st;
+      {
+        lwit_test::AllocationCounter counter;
+        st = lwit::int8_lstm_cells(k.w, k.T, k.x.data(), h.data(), c.data(), h_out.data(),
+                                   c_out.data(), scratch.arena, ex);
+        CHECK(counter.count() == 0);
+      }
+      REQUIRE_MESSAGE(st.ok(), st.message);
+      CHECK(first_difference(h_out.data(), k.h.data(), k.T * k.H) == -1);
+      CHECK(first_difference(c_out.data(), k.c.data(), k.T * k.H) == -1);
     });
   }
 }

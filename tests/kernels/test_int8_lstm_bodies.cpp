@@ -1,10 +1,13 @@
 // int8_lstm_cell gives the same bits on every int8 body (LWIT_INT8_ISA: one body per ctest
 // run, the VNNI bodies' loops emulated on x86, NEON and dotprod under qemu-aarch64) at 1, 2
-// and 3 threads as on the plain body serially, on random cells: no fixture, so it runs
+// and 3 threads as on the plain body serially, on random cells, and int8_lstm_cells (a batch
+// of cells) as int8_lstm_cell row by row: no fixture, so it runs
 // wherever test_int8_kernels runs. test_int8_lstm checks the cell against the Python
 // simulation itself.
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -73,13 +76,45 @@ State run(const RandomCell& cell, const std::vector<uint8_t>& xs, int steps, Sta
   return s;
 }
 
+// int8_lstm_cells over kBatch rows (row b: input row b of xs, state s0 for b even and the
+// state after the steps, `after`, for b odd) equals int8_lstm_cell on each row.
+void check_batch(const RandomCell& cell, const std::vector<uint8_t>& xs, const State& s0,
+                 const State& after, lwit::Executor& ex) {
+  constexpr int kBatch = 3;
+  const int H = cell.w.hidden;
+  std::vector<uint8_t> h;
+  std::vector<int16_t> c;
+  for (int b = 0; b < kBatch; ++b) {
+    const State& s = b % 2 == 0 ? s0 : after;
+    h.insert(h.end(), s.h.begin(), s.h.end());
+    c.insert(c.end(), s.c.begin(), s.c.end());
+  }
+  std::vector<uint8_t> h_out(h.size());
+  std::vector<int16_t> c_out(c.size());
+  lwit_test::TestArena arena(lwit::int8_lstm_cell_scratch_bytes(H, kBatch));
+  lwit::Status st = lwit::int8_lstm_cells(cell.w, kBatch, xs.data(), h.data(), c.data(),
+                                          h_out.data(), c_out.data(), arena.arena, ex);
+  REQUIRE_MESSAGE(st.ok(), st.message);
+  for (int b = 0; b < kBatch; ++b) {
+    CAPTURE(b);
+    std::vector<uint8_t> h1(static_cast<std::size_t>(H));
+    std::vector<int16_t> c1(static_cast<std::size_t>(H));
+    st = lwit::int8_lstm_cell(cell.w, xs.data() + std::size_t(b) * cell.w.input,
+                              h.data() + std::size_t(b) * H, c.data() + std::size_t(b) * H,
+                              h1.data(), c1.data(), arena.arena, ex);
+    REQUIRE_MESSAGE(st.ok(), st.message);
+    CHECK(std::equal(h1.begin(), h1.end(), h_out.begin() + std::ptrdiff_t(b) * H));
+    CHECK(std::equal(c1.begin(), c1.end(), c_out.begin() + std::ptrdiff_t(b) * H));
+  }
+}
+
 }  // namespace
 
 TEST_CASE("int8_lstm_cell: every body and thread count gives the plain body's bits") {
   lwit::ThreadPool one(1), two(2), three(3);
   lwit::Executor* executors[] = {&one, &two, &three};
   int8_test::warm_up(executors, 3);
-  const int kSteps = 4;
+  const int kSteps = 4;  // >= check_batch's kBatch: xs has a row per batch row
   const int shapes[][2] = {{37, 19}, {1, 1}, {300, 33}, {1155, 512}};
   int8_test::Rng rng(1414);
   for (const auto& shape : shapes) {
@@ -101,6 +136,7 @@ TEST_CASE("int8_lstm_cell: every body and thread count gives the plain body's bi
         const State got = run(cell, xs, kSteps, s0, *ex);
         CHECK(got.h == want.h);
         CHECK(got.c == want.c);
+        check_batch(cell, xs, s0, want, *ex);
       }
     }
     lwit::int8_detail::set_active_int8_body(nullptr);  // the kernel table's body again

@@ -56,16 +56,19 @@ Status check(const Int8LstmCellWeights& w, const uint8_t* h, const int16_t* c,
   return Status::Ok();
 }
 
-// acc[4H] = W (v - zero_point) (+ bias): one column through the active int8 body.
-Status matvec(int M, int K, const Int8Weights& W, const uint8_t* v, int32_t zero_point,
-              const int32_t* bias, int32_t* acc, Arena& scratch, Executor& executor) {
+// acc[batch x M] (row b: cell b) = W (v_b - zero_point) (+ bias), v [batch x K]: one GEMM of
+// `batch` columns through the active int8 body.
+Status matvecs(int M, int K, int batch, const Int8Weights& W, const uint8_t* v,
+               int32_t zero_point, const int32_t* bias, int32_t* acc, Arena& scratch,
+               Executor& executor) {
   Int8Requant rq;
   rq.bias = bias;
   rq.input_zero_point = zero_point;
   Int8Output out;
   out.i32 = acc;
-  out.ld = 1;
-  return int8_gemm_xt(M, 1, K, W, v, K, rq, out, scratch, executor);
+  out.ld = M;
+  out.transposed = true;
+  return int8_gemm_xt(M, batch, K, W, v, K, rq, out, scratch, executor);
 }
 
 }  // namespace
@@ -94,28 +97,43 @@ void int8_lstm_pointwise(const int16_t* gates, const int16_t* c, int H, int32_t 
 Status int8_lstm_cell(const Int8LstmCellWeights& w, const uint8_t* x, const uint8_t* h,
                       const int16_t* c, uint8_t* h_out, int16_t* c_out, Arena& scratch,
                       Executor& executor) {
+  return int8_lstm_cells(w, 1, x, h, c, h_out, c_out, scratch, executor);
+}
+
+Status int8_lstm_cells(const Int8LstmCellWeights& w, int batch, const uint8_t* x,
+                       const uint8_t* h, const int16_t* c, uint8_t* h_out, int16_t* c_out,
+                       Arena& scratch, Executor& executor) {
   LWIT_RETURN_IF_ERROR(check(w, h, c, h_out, c_out));
+  if (batch < 1) {
+    return Status::Error(StatusCode::kInvalidArgument, "int8 lstm cell: batch %d < 1", batch);
+  }
   const int H = w.hidden, M = 4 * H;
   ArenaScope scope(scratch);
-  int32_t* acc_hh = scratch.alloc<int32_t>(std::size_t(M));
-  int32_t* acc_ih = scratch.alloc<int32_t>(std::size_t(M));
+  int32_t* acc_hh = scratch.alloc<int32_t>(std::size_t(M) * batch);
+  int32_t* acc_ih = scratch.alloc<int32_t>(std::size_t(M) * batch);
   int16_t* gates = scratch.alloc<int16_t>(std::size_t(M));
   if (scratch.failed()) {
     return Status::Error(StatusCode::kWorkspaceTooSmall, "int8 lstm cell: needs %zu scratch bytes",
-                         int8_lstm_cell_scratch_bytes(H));
+                         int8_lstm_cell_scratch_bytes(H, batch));
   }
-  LWIT_RETURN_IF_ERROR(matvec(M, H, w.w_hh, h, w.h_zero_point, w.bias, acc_hh, scratch, executor));
+  LWIT_RETURN_IF_ERROR(
+      matvecs(M, H, batch, w.w_hh, h, w.h_zero_point, w.bias, acc_hh, scratch, executor));
   if (x != nullptr) {
-    LWIT_RETURN_IF_ERROR(
-        matvec(M, w.input, w.w_ih, x, w.input_zero_point, nullptr, acc_ih, scratch, executor));
+    LWIT_RETURN_IF_ERROR(matvecs(M, w.input, batch, w.w_ih, x, w.input_zero_point, nullptr,
+                                 acc_ih, scratch, executor));
   }
-  for (int r = 0; r < M; ++r) {
-    int64_t g = round_shift(int64_t(acc_hh[r]) * w.hh_multiplier[r], w.hh_shift[r]);
-    if (x != nullptr) g += round_shift(int64_t(acc_ih[r]) * w.ih_multiplier[r], w.ih_shift[r]);
-    gates[r] = int16_t(sat16(g));
+  for (int b = 0; b < batch; ++b) {
+    const int32_t* ah = acc_hh + std::size_t(b) * M;
+    const int32_t* ai = acc_ih + std::size_t(b) * M;
+    for (int r = 0; r < M; ++r) {
+      int64_t g = round_shift(int64_t(ah[r]) * w.hh_multiplier[r], w.hh_shift[r]);
+      if (x != nullptr) g += round_shift(int64_t(ai[r]) * w.ih_multiplier[r], w.ih_shift[r]);
+      gates[r] = int16_t(sat16(g));
+    }
+    const std::size_t row = std::size_t(b) * H;
+    int8_lstm_pointwise(gates, c + row, H, w.cell_shift, w.h_zero_point, w.h_multiplier,
+                        w.h_shift, h_out + row, c_out + row);
   }
-  int8_lstm_pointwise(gates, c, H, w.cell_shift, w.h_zero_point, w.h_multiplier, w.h_shift,
-                      h_out, c_out);
   return Status::Ok();
 }
 

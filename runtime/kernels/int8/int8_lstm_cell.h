@@ -44,10 +44,11 @@ struct Int8LstmCellWeights {
   int32_t cell_shift = 15;       // c = c_q * 2^-cell_shift, 8..15
 };
 
-// Scratch of one call for hidden size H: the two int32 gate accumulators, the int16 gates
-// and the int8 GEMM's block, each 64-byte aligned.
-constexpr std::size_t int8_lstm_cell_scratch_bytes(int hidden) {
-  return kInt8GemmScratchBytes + 2 * (std::size_t(16) * std::size_t(hidden) + kAlignment) +
+// Scratch of one call for hidden size H and `batch` cells: the two int32 gate accumulators,
+// the int16 gates and the int8 GEMM's block, each 64-byte aligned.
+constexpr std::size_t int8_lstm_cell_scratch_bytes(int hidden, int batch = 1) {
+  return kInt8GemmScratchBytes +
+         2 * (std::size_t(16) * std::size_t(hidden) * std::size_t(batch) + kAlignment) +
          (std::size_t(8) * std::size_t(hidden) + kAlignment);
 }
 
@@ -59,6 +60,15 @@ constexpr std::size_t int8_lstm_cell_scratch_bytes(int hidden) {
 Status int8_lstm_cell(const Int8LstmCellWeights& w, const uint8_t* x, const uint8_t* h,
                       const int16_t* c, uint8_t* h_out, int16_t* c_out, Arena& scratch,
                       Executor& executor);
+
+// `batch` independent cells with the same weights (e.g. the encoder's sequences side by
+// side): x [batch x I] (or nullptr), h and h_out [batch x H], c and c_out [batch x H], row
+// b being cell b; each row's result is int8_lstm_cell's on that row. The products are
+// one GEMM of `batch` columns each, so a batch costs about what one cell does while
+// batch <= 32 (the GEMM's panel width).
+Status int8_lstm_cells(const Int8LstmCellWeights& w, int batch, const uint8_t* x,
+                       const uint8_t* h, const int16_t* c, uint8_t* h_out, int16_t* c_out,
+                       Arena& scratch, Executor& executor);
 
 // The pointwise half: gates (4H) are the Q3.12 pre-activations; c -> c_out, h codes -> h_out
 // (may alias c / nothing else). For callers that assemble the gates themselves.
