@@ -53,6 +53,18 @@ Requant random_requant(int M, Rng& rng, int zx, int zo, int bias_range, bool wit
 
 std::vector<uint8_t> random_u8(std::size_t n, Rng& rng, int lo = 0, int hi = 255);
 
+// Every int8 body this build and CPU have, plain first (a test that loops over the bodies
+// itself with kernels::set_int8_isa, instead of one body per run).
+inline std::vector<lwit::kernels::Int8Isa> available_int8_isas() {
+  using lwit::kernels::Int8Isa;
+  std::vector<Int8Isa> v;
+  for (Int8Isa isa : {Int8Isa::kPlain, Int8Isa::kAvx2, Int8Isa::kAvxVnni, Int8Isa::kAvx512Bw,
+                      Int8Isa::kAvx512Vnni, Int8Isa::kNeon, Int8Isa::kNeonDot}) {
+    if (lwit::kernels::int8_isa_available(isa)) v.push_back(isa);
+  }
+  return v;
+}
+
 // A body to run the tests on, by name, with its installer.
 struct Body {
   const char* name;

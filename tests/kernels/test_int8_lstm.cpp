@@ -115,16 +115,6 @@ struct Scratch : lwit_test::TestArena {
   explicit Scratch(int H, int batch = 1) : TestArena(lwit::int8_lstm_cell_scratch_bytes(H, batch)) {}
 };
 
-std::vector<lwit::kernels::Int8Isa> available_bodies() {
-  using lwit::kernels::Int8Isa;
-  std::vector<Int8Isa> v;
-  for (Int8Isa isa : {Int8Isa::kPlain, Int8Isa::kAvx2, Int8Isa::kAvxVnni, Int8Isa::kAvx512Bw,
-                      Int8Isa::kAvx512Vnni, Int8Isa::kNeon, Int8Isa::kNeonDot}) {
-    if (lwit::kernels::int8_isa_available(isa)) v.push_back(isa);
-  }
-  return v;
-}
-
 // Runs check(executor) on every int8 body at 1, 2, 3 threads and in reverse order, then
 // restores the dispatched body.
 template <typename F>
@@ -135,7 +125,7 @@ void on_every_body(F&& check) {
   static const bool warm = (int8_test::warm_up(executors, 4), true);
   (void)warm;
   const lwit::kernels::Int8Isa dispatched = lwit::kernels::active_int8_isa();
-  for (lwit::kernels::Int8Isa isa : available_bodies()) {
+  for (lwit::kernels::Int8Isa isa : int8_test::available_int8_isas()) {
     const std::string body = lwit::kernels::int8_isa_name(isa);
     CAPTURE(body);
     REQUIRE(lwit::kernels::set_int8_isa(isa));
