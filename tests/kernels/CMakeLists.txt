@@ -1,7 +1,8 @@
 # Kernel tests: one file per op, each kernel against its naive reference (kernels/reference/)
 # and every body of the kernel table (kernels/kernel_table.h) bit-identical to the plain one,
-# on any thread count. No fixtures: they run anywhere, also under qemu-aarch64
-# (scripts/test-aarch64.sh). The harness they share: tests/support/test_harness.h.
+# on any thread count. No fixtures (but test_int8_lstm, at the end): they run anywhere, also
+# under qemu-aarch64 (scripts/test-aarch64.sh). The harness they share:
+# tests/support/test_harness.h.
 
 # GEMM and conv once per body family of the build: test_kernels_<isa> selects it with
 # LWIT_ISA (test_kernel_table.cpp) and is skipped (exit 77) when the CPU lacks it;
