@@ -34,7 +34,7 @@
 #include "detector/detector.h"
 #include "detector/int8/int8_detector.h"
 #include "heads_fixture.h"
-#include "int8_bodies.h"
+#include "../kernels/int8_test_util.h"
 #include "kernels/int8/int8_dispatch.h"
 #include "lwit/thread_pool.h"
 
@@ -204,7 +204,7 @@ TEST_CASE("the int8 detector agrees with lwit.int8_reference's simulation, every
     INFO("view " << v.dir << " (" << v.name << ")");
     const std::vector<uint8_t> frame = load_frame(v);
     std::unique_ptr<Pass> first;
-    for (Int8Isa isa : int8_test::bodies()) {
+    for (Int8Isa isa : int8_test::available_int8_isas()) {
       CAPTURE(lwit::kernels::int8_isa_name(isa));
       REQUIRE(lwit::kernels::set_int8_isa(isa));
       for (lwit::Executor* ex : executors) {

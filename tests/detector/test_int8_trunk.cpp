@@ -27,7 +27,7 @@
 #include "detector/int8/int8_trunk.h"
 #include "detector/int8/int8_trunk_plan.h"
 #include "detector/trunk_plan.h"
-#include "int8_bodies.h"
+#include "../kernels/int8_test_util.h"
 #include "kernels/int8/int8_dispatch.h"
 #include "lwit/model_file.h"
 #include "lwit/thread_pool.h"
@@ -209,7 +209,7 @@ void on_every_body(F&& check) {
   static lwit::ThreadPool one(1), two(2), three(3);
   lwit::Executor* executors[] = {&one, &two, &three};
   const Int8Isa dispatched = lwit::kernels::active_int8_isa();
-  for (Int8Isa isa : int8_test::bodies()) {
+  for (Int8Isa isa : int8_test::available_int8_isas()) {
     CAPTURE(lwit::kernels::int8_isa_name(isa));
     REQUIRE(lwit::kernels::set_int8_isa(isa));
     for (lwit::Executor* ex : executors) {
