@@ -93,11 +93,20 @@ struct BoxHeadOutputs {
   float* box_regression = nullptr;  // [count][kC * 4]
 };
 
+// The three output arrays for kMaxProposals rows from `arena` (roi_heads_plan's kept rows),
+// out->count = count; the arena's failed() says whether they fit.
+void allocate_box_head_outputs(int count, Arena& arena, BoxHeadOutputs* out);
+
 // Allocates the three output arrays from `arena` (they stay allocated), then runs the
 // box branch over the proposals; temporaries are released before returning.
 Status run_box_head(const BoxHeadWeights& weights, const FpnFeatures& features,
                     const Proposals& proposals, Arena& arena, Executor& executor,
                     BoxHeadOutputs* out);
+
+// The box predictor (cls_score, bbox_pred) on rows of TwoMLPHead features [rows][kF] into
+// class_logits [rows][kC] and box_regression [rows][kC * 4]; run_box_head's last step.
+Status run_box_predictor(const BoxHeadWeights& weights, int rows, const float* features, float* class_logits,
+                         float* box_regression, Executor& executor);
 
 // The memory (core/stage_plan.h) of the RoIAlign of many boxes: kSampleTables sample
 // tables (taken whatever the thread count); of run_box_head: its outputs (kept), then the
