@@ -1,7 +1,8 @@
 # Kernel tests: one file per op, each kernel against its naive reference (kernels/reference/)
 # and every body of the kernel table (kernels/kernel_table.h) bit-identical to the plain one,
-# on any thread count. No fixtures: they run anywhere, also under qemu-aarch64
-# (scripts/test-aarch64.sh). The harness they share: tests/support/test_harness.h.
+# on any thread count. No fixtures (but test_int8_lstm, at the end): they run anywhere, also
+# under qemu-aarch64 (scripts/test-aarch64.sh). The harness they share:
+# tests/support/test_harness.h.
 
 # GEMM and conv once per body family of the build: test_kernels_<isa> selects it with
 # LWIT_ISA (test_kernel_table.cpp) and is skipped (exit 77) when the CPU lacks it;
@@ -36,7 +37,7 @@ lwit_add_doctest(test_kernels_softmax SOURCES test_softmax.cpp LABELS "kernels;u
 # test_int8_kernels runs every body the build and CPU have (and the VNNI bodies' loops with
 # vpdpbusd emulated, tests/kernels/int8_bodies_emulated.cpp); test_int8_<body> runs one body
 # (LWIT_INT8_ISA), skipped (77) when this CPU lacks it.
-set(LWIT_INT8_TEST_SOURCES test_int8_gemm.cpp test_int8_conv.cpp test_int8_isa.cpp
+set(LWIT_INT8_TEST_SOURCES test_int8_gemm.cpp test_int8_conv.cpp test_int8_isa.cpp test_int8_lstm_bodies.cpp
   int8_test_util.cpp)
 lwit_add_doctest(test_int8_kernels SOURCES ${LWIT_INT8_TEST_SOURCES} LIBS lwit_threads
   LABELS "kernels;unit")
@@ -76,3 +77,22 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND CMAKE_NM)
     -P ${CMAKE_CURRENT_SOURCE_DIR}/check_body_symbols.cmake)
   set_tests_properties(test_int8_body_symbols PROPERTIES LABELS "kernels;unit")
 endif()
+
+# The integer LSTM cell (issue 14) vs lwit.int8_lstm's simulation, bit for bit, on every int8
+# body the CPU has at 1/2/3 threads. Unlike the tests above it reads a Python fixture
+# (int8_lstm_ref: ${LWIT_FIXTURES_DIR}/int8_lstm, lwit.fixtures.int8_lstm), so it needs lwit_io.
+add_test(NAME fixtures_int8_lstm
+  COMMAND ${LWIT_PYTHON} -m lwit.fixtures.int8_lstm ${LWIT_FIXTURES_DIR}/int8_lstm)
+set_tests_properties(fixtures_int8_lstm PROPERTIES FIXTURES_SETUP int8_lstm_ref
+  LABELS "python;fixtures" ENVIRONMENT "PYTHONPATH=${LWIT_CONVERTERS_DIR}" TIMEOUT 300)
+lwit_add_doctest(test_int8_lstm SOURCES test_int8_lstm.cpp LIBS lwit_io lwit_threads
+  LABELS "kernels;int8" FIXTURES int8_lstm_ref)
+if(TARGET test_int8_lstm)
+  target_include_directories(test_int8_lstm PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+    ${PROJECT_SOURCE_DIR}/tests/detector)
+endif()
+# The scheme's agreement with the fp32 torch LSTMCell on the fixture policy's own inputs
+# (printed: relative error of h after 1 and 20 steps).
+lwit_add_pytest(test_int8_lstm_agreement ${CMAKE_CURRENT_SOURCE_DIR}/int8_lstm_agreement.py)
+# Its file tensors (FORMAT.md "Integer LSTM") through a weight file and back, steps equal.
+lwit_add_pytest(test_int8_lstm_tensors ${CMAKE_CURRENT_SOURCE_DIR}/int8_lstm_tensors.py)
