@@ -20,7 +20,7 @@
 #include "core/arena.h"
 #include "detector/detector.h"
 #include "detector/int8/int8_detector.h"
-#include "kernels/int8/int8_dispatch.h"
+#include "int8_select.h"
 #include "lwit/thread_pool.h"
 #include "mapped_file.h"
 #include "npy.h"
@@ -344,6 +344,7 @@ struct Int8Setup {
 
 void BM_DetectInt8(benchmark::State& state) {
   LWIT_BENCH_SETUP(s);
+  if (!lwit_bench::select_int8_body(state)) return;
   static Int8Setup q;
   if (!q.ok) {
     state.SkipWithError("int8 fixture missing");
@@ -360,7 +361,6 @@ void BM_DetectInt8(benchmark::State& state) {
     benchmark::DoNotOptimize(d.count);
   }
   state.counters["detections"] = detections;
-  state.SetLabel(lwit::kernels::int8_isa_name(lwit::kernels::active_int8_isa()));
 }
 
 }  // namespace

@@ -145,9 +145,9 @@ Status lane_phase2(Lanes& l, int lane, std::size_t* high_water) {
   Arena arena = use_arena(l.scratch, use);
   DetectorContext side;
   Clock::time_point start = Clock::now();
-  const Status s = lane == 0
-                       ? detect_boxes(*l.weights, l.center_proposals, arena, serial_executor(), &l.views[kCenter], l.center)
-                       : detect_boxes(*l.weights, l.down_proposals, arena, serial_executor(), &l.views[kDown], &side);
+  const Status s =
+      lane == 0 ? detect_boxes(*l.weights, l.center_proposals, arena, serial_executor(), &l.views[kCenter], l.center)
+                : detect_boxes(*l.weights, l.down_proposals, arena, serial_executor(), &l.views[kDown], &side);
   lap(l, lane == 0 ? kCenter : kDown, &start);
   track(use, arena, high_water);
   return s;

@@ -8,6 +8,8 @@
 namespace lwit {
 
 Status bind_detector(const ModelFile& model, DetectorWeights* out, Int8DetectorWeights* int8) {
+  out->precision = DetectorPrecision::kUnbound;  // until every stage is bound
+  out->int8 = nullptr;
   const ModelMeta& meta = model.meta();
   if ((meta.contents & 1u) == 0) {
     return Status::Error(StatusCode::kBadModel, "the model file holds no detector (meta contents bit 0)");
@@ -17,7 +19,9 @@ Status bind_detector(const ModelFile& model, DetectorWeights* out, Int8DetectorW
                          meta.quantization);
   }
   if (meta.quantization == 1 && int8 == nullptr) {
-    return Status::Error(StatusCode::kInvalidArgument, "detector: an int8 file (quantization 1) needs int8 weights storage");
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "detector: an int8 file (quantization 1): pass bind_detector an Int8DetectorWeights "
+                         "(detector/int8/int8_detector.h)");
   }
   if (meta.rpn_pre_nms_top_n < 1 || meta.rpn_pre_nms_top_n > uint32_t(kMaxPreNmsTopN)) {
     return Status::Error(StatusCode::kBadModel, "meta rpn_pre_nms_top_n %u outside 1..%d",
@@ -27,9 +31,8 @@ Status bind_detector(const ModelFile& model, DetectorWeights* out, Int8DetectorW
     return Status::Error(StatusCode::kBadModel, "meta rpn_post_nms_top_n %u outside 1..%d",
                          meta.rpn_post_nms_top_n, kMaxProposals);
   }
-  out->precision = meta.quantization == 1 ? DetectorPrecision::kInt8 : DetectorPrecision::kFp32;
-  out->int8 = nullptr;
-  if (out->precision == DetectorPrecision::kInt8) {
+  const DetectorPrecision precision = meta.quantization == 1 ? DetectorPrecision::kInt8 : DetectorPrecision::kFp32;
+  if (precision == DetectorPrecision::kInt8) {
     LWIT_RETURN_IF_ERROR(bind_int8_detector(model, out, int8));
   } else {
     LWIT_RETURN_IF_ERROR(bind_trunk(model, &out->trunk));
@@ -60,10 +63,18 @@ Status bind_detector(const ModelFile& model, DetectorWeights* out, Int8DetectorW
     out->image_std[c] = meta.image_std[c];
   }
   out->mask_thresh = meta.mask_thresh;
+  out->precision = precision;
   return Status::Ok();
 }
 
 namespace {
+
+// Weights whose bind_detector failed (or never ran) are refused by every call.
+Status check_bound(const DetectorWeights& weights, const char* what) {
+  if (weights.precision != DetectorPrecision::kUnbound) return Status::Ok();
+  return Status::Error(StatusCode::kInvalidArgument, "%s: the detector weights are not bound (bind_detector failed?)",
+                       what);
+}
 
 // The box branch over a pyramid and its proposals: box head, postprocessing; fills the
 // context on success. Temporaries from `arena`, released.
@@ -103,6 +114,7 @@ Status allocate_and_propose(const DetectorWeights& weights, const FpnFeatures& p
 
 Status detect_proposals(const DetectorWeights& weights, const Frame& frame, Arena& arena, Executor& executor,
                         ViewProposals* out) {
+  LWIT_RETURN_IF_ERROR(check_bound(weights, "detect"));
   if (frame.data == nullptr || out == nullptr) {
     return Status::Error(StatusCode::kInvalidArgument, "detect: null frame or output");
   }
@@ -141,6 +153,7 @@ Status detect_proposals(const DetectorWeights& weights, const Frame& frame, Aren
 
 Status detect_boxes(const DetectorWeights& weights, const ViewProposals& view, Arena& arena, Executor& executor,
                     ViewDetections* out, DetectorContext* context) {
+  LWIT_RETURN_IF_ERROR(check_bound(weights, "detect"));
   if (view.proposals == nullptr || out == nullptr || context == nullptr) {
     return Status::Error(StatusCode::kInvalidArgument, "detect: null proposals, output or context");
   }
@@ -165,6 +178,7 @@ Status detect(const DetectorWeights& weights, const Frame& frame, Arena& arena, 
 
 Status mask_for(const DetectorWeights& weights, const DetectorContext& context, int index, Arena& arena,
                 Executor& executor, float* probabilities, uint8_t* binary) {
+  LWIT_RETURN_IF_ERROR(check_bound(weights, "mask"));
   if (index < 0 || index >= context.count) {
     return Status::Error(StatusCode::kInvalidArgument, "mask: detection %d outside 0..%d", index,
                          context.count - 1);
@@ -194,6 +208,7 @@ Status mask_for(const DetectorWeights& weights, const DetectorContext& context, 
 
 Status all_masks(const DetectorWeights& weights, const DetectorContext& context, Arena& arena,
                  Executor& executor, float* probabilities, uint8_t* binary) {
+  LWIT_RETURN_IF_ERROR(check_bound(weights, "masks"));
   const ArenaScope scope(arena);
   const std::size_t pixels = std::size_t(kH) * kW;
   float* small = arena.alloc<float>(std::size_t(kN) * kMaskSide * kMaskSide);

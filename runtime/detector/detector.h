@@ -53,8 +53,9 @@
 
 namespace lwit {
 
-// The precision of a detector file (its meta quantization).
-enum class DetectorPrecision : uint32_t { kFp32 = 0, kInt8 = 1 };
+// The precision of a detector file (its meta quantization); kUnbound until bind_detector
+// succeeds (every call then refuses the weights).
+enum class DetectorPrecision : uint32_t { kFp32 = 0, kInt8 = 1, kUnbound = 2 };
 
 struct Int8DetectorWeights;  // detector/int8/int8_detector.h
 
@@ -62,7 +63,7 @@ struct Int8DetectorWeights;  // detector/int8/int8_detector.h
 // and the fp32 parts it keeps: box_head.cls_score / bbox_pred and mask_head.logits (the
 // other fp32 stage fields stay empty).
 struct DetectorWeights {
-  DetectorPrecision precision = DetectorPrecision::kFp32;
+  DetectorPrecision precision = DetectorPrecision::kUnbound;
   const Int8DetectorWeights* int8 = nullptr;
   TrunkWeights trunk;
   RpnWeights rpn;

@@ -36,7 +36,9 @@
 #include "heads_fixture.h"
 #include "../kernels/int8_test_util.h"
 #include "kernels/int8/int8_dispatch.h"
+#include "lwit/executor.h"
 #include "lwit/thread_pool.h"
+#include "test_harness.h"
 
 namespace {
 
@@ -261,7 +263,7 @@ TEST_CASE("int8: detect_proposals + detect_boxes in arenas of their int8 plans g
   REQUIRE_MESSAGE(st.ok(), st.message);
   CHECK(a.high_water() == lwit::kInt8DetectorProposalsArenaBytes);
   CHECK(a.used() == lwit::kViewProposalsBytes);
-  REQUIRE(proposals.proposals->count >= lwit::int8_detector_plan::kRoiChunk);  // the plan's full pass
+  REQUIRE(proposals.proposals->count >= lwit::int8_detector_plan::kInt8RoiChunk);  // the plan's full pass
   std::unique_ptr<lwit::ViewDetections> d(new lwit::ViewDetections);
   lwit::DetectorContext context;
   st = lwit::detect_boxes(w, proposals, b, pool, d.get(), &context);
@@ -305,7 +307,24 @@ TEST_CASE("bind_detector: an int8 file needs int8 storage; an fp32 file binds fp
   lwit::DetectorWeights w;
   const lwit::Status st = lwit::bind_detector(int8_model().model, &w);
   CHECK(st.code == lwit::StatusCode::kInvalidArgument);
-  MESSAGE(st.message);
+  CHECK(std::string(st.message).find("Int8DetectorWeights") != std::string::npos);
+  // A caller that goes on after that refusal gets a Status from every call, not a crash.
+  CHECK(w.precision == lwit::DetectorPrecision::kUnbound);
+  CHECK(w.int8 == nullptr);
+  std::vector<uint8_t> frame(std::size_t(lwit::kH) * lwit::kW * 3, 128);
+  lwit_test::TestArena arena(lwit::kDetectorArenaBytes);
+  lwit::ViewDetections dets;
+  lwit::DetectorContext context;
+  const lwit::Status d = lwit::detect(w, frame.data(), arena.arena, lwit::serial_executor(), &dets, &context);
+  CHECK(d.code == lwit::StatusCode::kInvalidArgument);
+  CHECK(std::string(d.message) == "detect: the detector weights are not bound (bind_detector failed?)");
+  CHECK(arena.arena.used() == 0);
+  context.count = 1;
+  const lwit::Status m = lwit::mask_for(w, context, 0, arena.arena, lwit::serial_executor(), nullptr, nullptr);
+  CHECK(m.code == lwit::StatusCode::kInvalidArgument);
+  const lwit::Status a = lwit::all_masks(w, context, arena.arena, lwit::serial_executor(), nullptr, nullptr);
+  CHECK(a.code == lwit::StatusCode::kInvalidArgument);
+  CHECK(arena.arena.used() == 0);
   const heads_test::BoundModel& fp32 = heads_test::bound_model();
   CHECK(fp32.weights.precision == lwit::DetectorPrecision::kFp32);
   CHECK(fp32.weights.int8 == nullptr);

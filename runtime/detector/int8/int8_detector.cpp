@@ -75,7 +75,7 @@ Status int8_run_box_head(const DetectorWeights& w, const FpnFeatures& pyramid, c
   ChannelsLastPyramid hwc;
   if (arena.failed()) return too_small("int8 box head", kInt8DetectorBoxesArenaBytes);
   LWIT_RETURN_IF_ERROR(make_channels_last_pyramid(pyramid, arena, ex, &hwc));
-  constexpr int kChunk = int8_detector_plan::kRoiChunk;
+  constexpr int kChunk = int8_detector_plan::kInt8RoiChunk;
   float* pooled = arena.alloc<float>(std::size_t(kChunk) * kBoxHeadInputs);
   uint8_t* fc7 = arena.alloc<uint8_t>(std::size_t(kChunk) * kF);
   if (arena.failed()) return too_small("int8 box head", kInt8DetectorBoxesArenaBytes);

@@ -79,19 +79,20 @@ constexpr Row kRpnRow[] = {
 constexpr std::size_t kRpnBytes = peak(kRpnRow);
 
 // The box head: proposals per pass through fc6 (a multiple of every GEMM body's tile
-// height, as kRoiChunk), fewer than kRoiChunk so that the pooled rows, their codes and the
-// int8 GEMM's block stay within the fp32 box head's workspace (1000 proposals: 3 passes).
-constexpr int kRoiChunk = 336;
+// height, as roi_heads.h's kRoiChunk = 504 is), fewer than that so that the pooled rows,
+// their codes and the int8 GEMM's block stay within the fp32 box head's workspace (1000
+// proposals: 3 passes).
+constexpr int kInt8RoiChunk = 336;
 // Its outputs (kept, run_box_head's), the channels-last pyramid, one pass's pooled rows and
 // fc7 codes, RoIAlign (step 0), run_int8_box_head (step 1).
 constexpr Row kBoxHeadRow[] = {
     roi_heads_plan::kRow[roi_heads_plan::kFeatures], roi_heads_plan::kRow[roi_heads_plan::kClassLogits],
     roi_heads_plan::kRow[roi_heads_plan::kBoxRegression],
     {sizeof(float) * channels_last_pyramid_floats(), 0, 1},
-    {sizeof(float) * kRoiChunk * kBoxHeadInputs, 0, 1},
-    {std::size_t(kRoiChunk) * kF, 0, 1},
+    {sizeof(float) * kInt8RoiChunk * kBoxHeadInputs, 0, 1},
+    {std::size_t(kInt8RoiChunk) * kF, 0, 1},
     {roi_heads_plan::roi_align_tables(kBoxPool), 0, 0},
-    {int8_box_head_arena_bytes(kRoiChunk), 1, 1},
+    {int8_box_head_arena_bytes(kInt8RoiChunk), 1, 1},
 };
 constexpr std::size_t kBoxHeadTemps = peak(kBoxHeadRow) - round_up(kBoxHeadOutputBytes);
 

@@ -52,7 +52,7 @@ Status run_int8_mask_head(const Int8MaskHeadWeights& weights, const float* featu
 // quantisation; overwritten, as is b, of the same size): the four convs, then
 // conv5_mask's codes as its GEMM writes them, taps [4 * kFpnChannels rows (o, dy, dx)]
 // [kMaskPool * kMaskPool pixels (y, x)]: row (o, dy, dx) pixel (y, x) is output (o, 2y + dy,
-// 2x + dx). fcn_tap, when given, gets the fourth conv's codes. Scratch: kInt8GemmScratchBytes
+// 2x + dx). fcn_tap, when given, gets the fourth conv's codes. Scratch: kInt8GemmBlockBytes
 // from `arena`, released.
 Status int8_mask_head_taps(const Int8MaskHeadWeights& weights, uint8_t* a, uint8_t* b, uint8_t* taps, Arena& arena,
                            Executor& executor, uint8_t* fcn_tap = nullptr);
