@@ -96,19 +96,29 @@ void check_runs(const Run (&runs)[N], const Frames& episode) {
   }
 }
 
+// One fixture model file mapped, and an agent on it in each workspace layout: the minimum
+// one (views detected one at a time) and the concurrent one.
+struct TwoAgents {
+  lwit_io::MappedFile file;
+  Workspace minimum{lwit::kAgentWorkspaceBytes}, concurrent{lwit::kAgentConcurrentWorkspaceBytes};
+  std::unique_ptr<lwit::Agent> serial_views{new lwit::Agent()}, concurrent_views{new lwit::Agent()};
+  explicit TwoAgents(const char* fixture) {
+    std::string error;
+    REQUIRE_MESSAGE(file.open(std::string(LWIT_FIXTURES_DIR) + "/" + fixture, &error), error);
+    lwit::Status s = serial_views->init(file.data(), file.size(), minimum.data, minimum.size);
+    REQUIRE_MESSAGE(s.ok(), s.message);
+    s = concurrent_views->init(file.data(), file.size(), concurrent.data, concurrent.size);
+    REQUIRE_MESSAGE(s.ok(), s.message);
+  }
+};
+
 }  // namespace
 
 TEST_CASE("whole episodes from frames: no heap allocation, identical across layouts, threads, executors") {
   REQUIRE(lwit_test::allocation_counting_works());
-  lwit_io::MappedFile file;
-  std::string error;
-  REQUIRE_MESSAGE(file.open(std::string(LWIT_FIXTURES_DIR) + "/model/model.lwt", &error), error);
-  Workspace minimum(lwit::kAgentWorkspaceBytes), concurrent(lwit::kAgentConcurrentWorkspaceBytes);
-  std::unique_ptr<lwit::Agent> serial_views(new lwit::Agent()), concurrent_views(new lwit::Agent());
-  lwit::Status s = serial_views->init(file.data(), file.size(), minimum.data, minimum.size);
-  REQUIRE_MESSAGE(s.ok(), s.message);
-  s = concurrent_views->init(file.data(), file.size(), concurrent.data, concurrent.size);
-  REQUIRE_MESSAGE(s.ok(), s.message);
+  const TwoAgents agents("model/model.lwt");
+  lwit::Agent* serial_views = agents.serial_views.get();
+  lwit::Agent* concurrent_views = agents.concurrent_views.get();
   REQUIRE(serial_views->has_detector());
   CHECK(std::string(serial_views->detector_precision()) == "fp32");
   CHECK_FALSE(serial_views->concurrent_views());
@@ -121,12 +131,12 @@ TEST_CASE("whole episodes from frames: no heap allocation, identical across layo
   // on another lane's order or grouping would show.
   lwit_test::ReverseExecutor reverse(2);
   const Run runs[] = {
-      {"minimum workspace, 1 thread", serial_views.get(), &lwit::serial_executor()},
-      {"minimum workspace, 2 threads", serial_views.get(), &two},
-      {"concurrent workspace, 1 thread", concurrent_views.get(), &lwit::serial_executor()},
-      {"concurrent workspace, 2 threads", concurrent_views.get(), &two},
-      {"concurrent workspace, 3 threads", concurrent_views.get(), &three},
-      {"concurrent workspace, reverse-order lanes", concurrent_views.get(), &reverse},
+      {"minimum workspace, 1 thread", serial_views, &lwit::serial_executor()},
+      {"minimum workspace, 2 threads", serial_views, &two},
+      {"concurrent workspace, 1 thread", concurrent_views, &lwit::serial_executor()},
+      {"concurrent workspace, 2 threads", concurrent_views, &two},
+      {"concurrent workspace, 3 threads", concurrent_views, &three},
+      {"concurrent workspace, reverse-order lanes", concurrent_views, &reverse},
   };
   check_runs(runs, episode);
   MESSAGE("workspace high water: minimum layout ", serial_views->workspace_high_water(), " (plan ",
@@ -153,15 +163,9 @@ TEST_CASE("whole episodes from frames: no heap allocation, identical across layo
 // a heap allocation in both layouts (the int8 bindings at the scratch's end, agent_plan.h)
 // and gives the same bytes for every layout and thread count.
 TEST_CASE("whole episodes from frames with an int8 file: no heap allocation, identical across layouts") {
-  lwit_io::MappedFile file;
-  std::string error;
-  REQUIRE_MESSAGE(file.open(std::string(LWIT_FIXTURES_DIR) + "/model_int8/model.lwt", &error), error);
-  Workspace minimum(lwit::kAgentWorkspaceBytes), concurrent(lwit::kAgentConcurrentWorkspaceBytes);
-  std::unique_ptr<lwit::Agent> serial_views(new lwit::Agent()), concurrent_views(new lwit::Agent());
-  lwit::Status s = serial_views->init(file.data(), file.size(), minimum.data, minimum.size);
-  REQUIRE_MESSAGE(s.ok(), s.message);
-  s = concurrent_views->init(file.data(), file.size(), concurrent.data, concurrent.size);
-  REQUIRE_MESSAGE(s.ok(), s.message);
+  const TwoAgents agents("model_int8/model.lwt");
+  lwit::Agent* serial_views = agents.serial_views.get();
+  lwit::Agent* concurrent_views = agents.concurrent_views.get();
   CHECK(std::string(serial_views->detector_precision()) == "int8");
   CHECK(std::string(serial_views->detector_kernel_body()) != "");
   MESSAGE("int8 detector body: " << std::string(serial_views->detector_kernel_body()));
@@ -171,9 +175,9 @@ TEST_CASE("whole episodes from frames with an int8 file: no heap allocation, ide
   load_frames("heat_potato", 2, &episode);
   lwit::ThreadPool two(2);
   const Run runs[] = {
-      {"minimum workspace, 1 thread", serial_views.get(), &lwit::serial_executor()},
-      {"minimum workspace, 2 threads", serial_views.get(), &two},
-      {"concurrent workspace, 2 threads", concurrent_views.get(), &two},
+      {"minimum workspace, 1 thread", serial_views, &lwit::serial_executor()},
+      {"minimum workspace, 2 threads", serial_views, &two},
+      {"concurrent workspace, 2 threads", concurrent_views, &two},
   };
   check_runs(runs, episode);
   MESSAGE("int8 workspace high water: minimum layout " << serial_views->workspace_high_water() << " of "
