@@ -103,14 +103,42 @@ def attach_observers(model, observed):
     return stats, handles
 
 
-def collect(model, views, observed, log=None, views_per_frame=5):
+class _Detections:
+    """Hooks that give each view's final detections their box features (the TwoMLPHead
+    output of the proposal each came from), as the fp32 runtime passes them to the policy."""
+
+    def __init__(self, model):
+        self.model, self.out = model, {}
+        rh = model.roi_heads
+        self.handles = [m.register_forward_hook(lambda mod, inp, o, n=n: self.out.__setitem__(n, o))
+                        for n, m in (("rpn", model.rpn), ("box_head", rh.box_head),
+                                     ("box_predictor", rh.box_predictor))]
+
+    def view(self, result):
+        """{"features" n x F, "scores" n} of torchvision's result for the last view."""
+        from .fixtures.detector_reference import postprocess_with_source
+        class_logits, box_regression = self.out["box_predictor"]
+        _, scores, _, source = postprocess_with_source(
+            self.model.roi_heads, class_logits, box_regression, self.out["rpn"][0][0],
+            (det.sizes.H, det.sizes.W))
+        assert torch.equal(scores, result["scores"]), "re-implemented postprocessing: scores differ"
+        return {"features": self.out["box_head"][source].numpy().copy(), "scores": scores.numpy().copy()}
+
+
+def collect(model, views, observed, log=None, views_per_frame=5, detections=None):
     """Run the model over every view (label, H x W x 3 uint8, a frame's views adjacent);
-    {tensor id: Stats}. Logs once per frame."""
+    {tensor id: Stats}. Logs once per frame. detections: a list that receives each view's
+    {"features", "scores"} (the policy's calibration input), or None."""
     stats, handles = attach_observers(model, observed)
+    dets = _Detections(model) if detections is not None else None
+    if dets:
+        handles += dets.handles
     try:
         with torch.no_grad():
             for i, (label, img) in enumerate(views):
-                model([to_input(img)])
+                result = model([to_input(img)])[0]
+                if dets:
+                    detections.append(dets.view(result))
                 if log and (i + 1) % views_per_frame == 0:
                     log(f"  calibrated frame {(i + 1) // views_per_frame}/{len(views) // views_per_frame}"
                         f" ({label.rsplit(' ', 1)[0]})")

@@ -231,7 +231,7 @@ def convert_into(args, output, log):
     tensors.update(detector_tensors(det_sd, bn_eps=args.bn_eps, log=log))
     layouts = detector_layouts(winograd_weights=args.winograd_weights and not args.quantize)
     if args.quantize:
-        tensors, int8_layouts = quantize(tensors, views, args.calibration_rule or "percentile", log)
+        tensors, int8_layouts = quantize(tensors, views, args.calibration_rule or "percentile", vocab, log)
         layouts = {k: v for k, v in layouts.items() if k not in int8_layouts}
         layouts.update(int8_layouts)
     elif args.winograd_weights:
@@ -260,21 +260,54 @@ def convert_into(args, output, log):
     output.commit()
     log(f"wrote {args.output}: {nbytes} bytes ({nbytes / 2**20:.1f} MiB), {len(tensors)} tensors, "
         f"V={len(vocab)}, bn_eps={args.bn_eps:g}, "
-        f"{'int8 detector (' + (args.calibration_rule or 'percentile') + ' calibration)' if args.quantize else 'fp32'}, "
+        f"{'int8 detector and policy (' + (args.calibration_rule or 'percentile') + ' calibration)' if args.quantize else 'fp32'}, "
         f"in {time.time() - t0:.1f} s")
 
 
-def quantize(tensors, views, rule, log):
-    """The int8 detector's tensors (quantize_detector) from the fp32 ones, the activation
-    scales calibrated on `views` by `rule`; and {name: layout} of the int8 weights."""
-    from . import calibration, quantize_detector as qd
+def quantize(tensors, views, rule, vocab, log):
+    """The int8 file's tensors from the fp32 ones: the int8 detector (quantize_detector) and
+    the int8 policy's vis_proj and LSTM cells (quantize_policy), the activation scales
+    calibrated on `views` by `rule` (the policy on the calibration episodes' texts and the
+    fp32 detector's detections on those views); and {name: layout} of the int8 weights."""
+    from . import calibration, quantize_detector as qd, quantize_policy as qp
     log(f"calibration: running the fp32 detector over {len(views)} views")
-    stats = qd.collect_stats(calibration.folded_model(tensors), views, log=log)
+    detections = []
+    stats = qd.collect_stats(calibration.folded_model(tensors), views, log=log, detections=detections)
     acts = qd.activations(stats, rule)
     log(f"calibration: {len(acts)} activation tensors, ranges by the {rule} rule")
     out, layouts = qd.quantized_tensors(tensors, acts)
-    log(f"int8: {len(layouts)} layers quantised (s8 weights per output channel, u8 activations)")
+    log(f"int8: {len(layouts)} detector layers quantised (s8 weights per output channel, u8 activations)")
+    episodes = calibration_episodes(views, detections)
+    log(f"calibration: running the fp32 policy over {len(episodes)} episodes")
+    cell_stats, vis, timesteps = qp.calibrate(qp.reference_model(tensors, vocab), vocab, episodes, log=log)
+    log(f"calibration: {timesteps} policy timesteps observed")
+    out, policy_layouts = qp.quantized_tensors(out, cell_stats, vis, rule)
+    layouts.update(policy_layouts)
+    log(f"int8: policy vis_proj and {len(qp.cells())} LSTM cells quantised (s8 weights, u8 x and h, "
+        f"int16 cell state)")
     return out, layouts
+
+
+def calibration_episodes(views, detections):
+    """[(episode dir, goal, instructions, frames)] of the calibration views (labelled
+    "<dir> frame <i> <view>", a frame's K views adjacent, calibration_frames' order) with
+    each view's fp32 detections: the policy's calibration input."""
+    import json
+    from .sizes import K
+    episodes = {}
+    for i in range(0, len(views), K):
+        directory = views[i][0].rsplit(" ", 3)[0]
+        if directory not in episodes:
+            with open(os.path.join(directory, "episode.json"), "rb") as f:
+                doc = json.loads(f.read().decode("utf-8"))
+            goal, instructions = doc.get("goal"), doc.get("instructions")
+            if not isinstance(goal, str) or not isinstance(instructions, list) or \
+                    not all(isinstance(t, str) for t in instructions):
+                raise ValueError(f"{directory}/episode.json: no \"goal\" string and \"instructions\" "
+                                 "list of strings (the policy's calibration needs them)")
+            episodes[directory] = (directory, goal, instructions, [])
+        episodes[directory][3].append(detections[i:i + K])
+    return list(episodes.values())
 
 
 class _Terminated(Exception):

@@ -208,6 +208,12 @@ def string_list(name, strings):
     return {f"meta.{name}": blob, f"meta.{name}.offsets": offsets}
 
 
+def read_string_list(tensors, name):
+    """The strings of meta.<name> (string_list's inverse), from read_lwt's tensors."""
+    blob, offsets = bytes(tensors[f"meta.{name}"]), tensors[f"meta.{name}.offsets"]
+    return [blob[offsets[i]:offsets[i + 1]].decode("utf-8") for i in range(len(offsets) - 1)]
+
+
 def vocab_tensors(words):
     """meta.vocab, its offsets, and meta.vocab.sorted (indices sorted by the words' bytes)."""
     out = string_list("vocab", words)

@@ -72,9 +72,10 @@ def layer_graph():
     return layers, observed
 
 
-def collect_stats(model, views, log=None):
-    """{tensor id: calibration.Stats} of the fp32 model on the views."""
-    return calibration.collect(model, views, layer_graph()[1], log=log)
+def collect_stats(model, views, log=None, detections=None):
+    """{tensor id: calibration.Stats} of the fp32 model on the views (and, into the list
+    `detections` when given, each view's detections and box features)."""
+    return calibration.collect(model, views, layer_graph()[1], log=log, detections=detections)
 
 
 def activations(stats, rule):

@@ -13,6 +13,7 @@ import numpy as np
 
 from lwit import calibration, int8_layers, lwt_format
 from lwit import quantize_detector as qd
+from lwit import quantize_policy as qp
 
 FIX = Path(os.environ["LWIT_FIXTURES_DIR"]) / "model"
 FIX8 = Path(os.environ["LWIT_FIXTURES_DIR"]) / "model_int8"
@@ -55,17 +56,43 @@ class Int8FileTest(unittest.TestCase):
             self.assertEqual(b8.dtype, np.int32, name)
             self.assertTrue(np.all(np.abs(b8 * unit - self.f[f"{name}.bias"]) <= unit / 2 * (1 + 1e-6)), name)
 
+    def test_policy_weights_within_half_a_step(self):
+        """vis_proj and the seven LSTM cells are s8 (layout 4) with an int32 bias, and no fp32
+        copy of any of their tensors is left (FORMAT.md "The int8 policy")."""
+        for key in qp.quantized_keys():
+            if key.endswith("bias_ih") or "bias_ih_l" in key:
+                self.assertNotIn(f"policy.{key}", self.q)
+        checks = [("policy.vis_proj.weight", "policy.vis_proj.weight")]
+        checks += [(f"policy.{w}", f"policy.{w}") for _, w_ih, w_hh, _, _ in qp.cells() for w in (w_ih, w_hh)]
+        for name, fp32 in checks:
+            w8, scale = self.q[name], self.q[f"{name}.scale"].astype(np.float64)
+            self.assertEqual(w8.dtype, np.int8, name)
+            self.assertEqual(self.layouts[name], lwt_format.LAYOUT_INT8_ROWS4, name)
+            self.assertTrue(np.all(np.abs(w8 * scale[:, None] - self.f[fp32]) <= scale[:, None] / 2 * (1 + 1e-6)), name)
+        for cell, _, w_hh, b_ih, b_hh in qp.cells():
+            unit = np.float64(self.q[f"policy.{cell}.output_scale"][0]) * self.q[f"policy.{w_hh}.scale"].astype(np.float64)
+            b = self.f[f"policy.{b_ih}"] + self.f[f"policy.{b_hh}"]
+            self.assertEqual(self.q[f"policy.{b_hh}"].dtype, np.int32, cell)
+            self.assertTrue(np.all(np.abs(self.q[f"policy.{b_hh}"] * unit - b) <= unit / 2 * (1 + 1e-5)), cell)
+            self.assertTrue(8 <= self.q[f"policy.{cell}.cell.shift"][0] <= 15, cell)
+        for enc in ("enc_goal", "enc_instr"):  # layer 1 reads layer 0's h codes
+            for what in ("scale", "zero_point"):
+                self.assertEqual(self.q[f"policy.{enc}.l1.input_{what}"][0], self.q[f"policy.{enc}.l0.output_{what}"][0])
+
     def test_everything_else_is_the_fp32_files(self):
-        quantised = set(qd.quantized_layer_names())
+        quantised = set(qd.quantized_layer_names()) | {"policy." + qp.VIS_PROJ}
+        quantised |= {f"policy.{cell}" for cell, *_ in qp.cells()}
+        policy_keys = {f"policy.{k}" for k in qp.quantized_keys()}
         for k, a in self.f.items():
             if k.endswith(lwt_format.WINOGRAD_F4_SUFFIX):
                 self.assertNotIn(k, self.q)
                 continue
-            if k.rsplit(".", 1)[0] in quantised:
+            if k.rsplit(".", 1)[0] in quantised or k in policy_keys:
                 continue
             np.testing.assert_array_equal(self.q[k], a, err_msg=k)
         extra = [k for k in self.q if k not in self.f and k.rsplit(".", 1)[0] not in quantised
-                 and not any(k.startswith(layer + ".") for layer in quantised)]
+                 and not any(k.startswith(layer + ".") for layer in quantised)
+                 and not any(k.startswith(p + ".") for p in policy_keys)]
         self.assertEqual(extra, [])
 
     def test_same_inputs_same_bytes(self):
@@ -74,8 +101,9 @@ class Int8FileTest(unittest.TestCase):
             r = run(*CHECKPOINTS, "--quantize", "int8", "--calibration", FIX8 / "calibration", "-o", out)
             self.assertEqual(r.returncode, 0, r.stderr)
             self.assertIn("calibrated frame 1/1", r.stdout)
-            self.assertIn("69 layers quantised", r.stdout)
-            self.assertIn("wrote 838/838 tensors", r.stdout)
+            self.assertIn("69 detector layers quantised", r.stdout)
+            self.assertIn("policy vis_proj and 7 LSTM cells quantised", r.stdout)
+            self.assertIn("wrote 944/944 tensors", r.stdout)
             self.assertEqual(out.read_bytes(), (FIX8 / "model.lwt").read_bytes())
 
 
