@@ -260,7 +260,7 @@ def convert_into(args, output, log):
     output.commit()
     log(f"wrote {args.output}: {nbytes} bytes ({nbytes / 2**20:.1f} MiB), {len(tensors)} tensors, "
         f"V={len(vocab)}, bn_eps={args.bn_eps:g}, "
-        f"{'int8 detector and policy (' + (args.calibration_rule or 'percentile') + ' calibration)' if args.quantize else 'fp32'}, "
+        f"{'int8 detector (' + (args.calibration_rule or 'percentile') + ' calibration) and policy' if args.quantize else 'fp32'}, "
         f"in {time.time() - t0:.1f} s")
 
 
@@ -281,10 +281,10 @@ def quantize(tensors, views, rule, vocab, log):
     log(f"calibration: running the fp32 policy over {len(episodes)} episodes")
     cell_stats, vis, timesteps = qp.calibrate(qp.reference_model(tensors, vocab), vocab, episodes, log=log)
     log(f"calibration: {timesteps} policy timesteps observed")
-    out, policy_layouts = qp.quantized_tensors(out, cell_stats, vis, rule)
+    out, policy_layouts = qp.quantized_tensors(out, cell_stats, vis, qp.POLICY_RULE)
     layouts.update(policy_layouts)
     log(f"int8: policy vis_proj and {len(qp.cells())} LSTM cells quantised (s8 weights, u8 x and h, "
-        f"int16 cell state)")
+        f"int16 cell state; ranges by the {qp.POLICY_RULE} rule)")
     return out, layouts
 
 

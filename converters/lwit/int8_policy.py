@@ -24,6 +24,16 @@ from .int8_lstm import Int8LstmCell
 from .sizes import COMPLETE, D, F, K, N
 
 
+def rounding_margin(x, act):
+    """How far (in codes) the fp32 values x lie from a rounding boundary of their
+    quantisation: min |frac(x / scale) - 1/2|. The action decoder's input is the one fp32
+    product (attention, softmax) quantised each step; a runtime whose fp32 arithmetic differs
+    in the last bits may round an element within about 1e-4 codes of a boundary the other
+    way, and the recurrent state then differs from there on."""
+    v = np.asarray(x, np.float64) / np.float64(act.scale)
+    return float(np.min(np.abs(v - np.floor(v) - 0.5)))
+
+
 class Int8Policy:
     """The int8 parts of a weight file's policy (file tensors: lwt_format.read_lwt) and the
     fp32 reference module holding the rest."""
@@ -91,6 +101,14 @@ class Int8Episode:
         self.prev = (0, 0)
         self.reset, self.m, self.t, self.frame_index, self.done = True, 0, 0, 0, False
 
+    def state(self):
+        """The decoders' integer state: {name: list of ints}, named as PolicyEpisodeState's
+        fields (idec_hq_action, idec_cq_action, ..., adec_hq, adec_cq)."""
+        h_a, c_a, h_o, c_o = self.idec
+        return {"idec_hq_action": h_a.tolist(), "idec_cq_action": c_a.tolist(),
+                "idec_hq_object": h_o.tolist(), "idec_cq_object": c_o.tolist(),
+                "adec_hq": self.adec[0].tolist(), "adec_cq": self.adec[1].tolist()}
+
     def _idec_step(self, s):
         ca, co = self.p.cells["idec.lstm_action"], self.p.cells["idec.lstm_object"]
         idec = self.p.model.idec
@@ -134,14 +152,17 @@ class Int8Episode:
                 q_a, q_o = m.idec.p_nav_action, m.idec.p_nav_object
             v_t, gates = m.attend(views, s)
             x = torch.cat([v_t, s, q_a, q_o]).numpy()
-            self.adec = adec.step(adec.quantize_x(x), *self.adec)
+            margin = rounding_margin(x, adec.act_x)
+            xq = adec.quantize_x(x)
+            self.adec = adec.step(xq, *self.adec)
             p_a = torch.softmax(m.adec.out(torch.from_numpy(adec.dequantize_h(self.adec[0]))), 0)
             action = int(torch.argmax(p_a))
             rec = {"t": self.t, "frame": self.frame_index, "instr": self.m,
                    "action": self.names[action], "action_index": action, "object": self.prev[1],
                    "p_action": p_a.tolist(), "p_instr_action": p_ia.tolist(),
                    "p_instr_object": p_io.tolist(), "view_gate": gates.tolist(),
-                   "mask_det": -1, "p_mask": []}
+                   "mask_det": -1, "p_mask": [], "int8": self.state(), "x_margin": margin,
+                   "adec_xq": xq.tolist()}
             if kinds[action] == "manip" and views[0][0].shape[0] > 0:
                 p_m = m.mask_scores(views[0][0], s, q_a, q_o)
                 rec["mask_det"] = int(torch.argmax(p_m))

@@ -12,7 +12,15 @@ including the initial states the policy sets, and the h it writes) and max |c|; 
 its input features and ReLU'd output. The ranges then follow the detector's rule
 (calibration.choose_range), except where a cell's input is an embedding row (enc_*.l0 reads
 emb_word rows, idec's cells emb_action / emb_object rows): there the input domain is known
-exactly, so x's range is the extremes of that matrix."""
+exactly, so x's range is the extremes of that matrix.
+
+The policy's ranges are the observed extremes (POLICY_RULE, whatever --calibration-rule says
+for the detector): its calibration sees few timesteps (13 on the two example episodes), and
+clipping them costs agreement. Measured on the demo model, calibrated on clean_plate and
+look_at_book_in_light, over the policy fixture's four bring-your-own episodes (99 timesteps,
+86 with fp32's top-two margin >= 0.1): the same action at 97.7 % of those with max, 93.0 %
+with percentile (99.99th), 96.5 % with mse; mean total variation of p_action 0.048, 0.107,
+0.090."""
 import copy
 
 import numpy as np
@@ -24,6 +32,7 @@ from .int8_lstm import Int8LstmCell, cell_shift_for
 from .sizes import D
 
 VIS_PROJ = "vis_proj"
+POLICY_RULE = "max"
 # The embedding whose rows a cell reads as x (its range is the matrix's extremes).
 EMBEDDING_INPUTS = {"enc_goal.l0": "emb_word.weight", "enc_instr.l0": "emb_word.weight",
                     "idec.lstm_action": "idec.emb_action.weight",
@@ -162,7 +171,7 @@ def _embedding_activation(tensors, key):
     return int8_layers.Activation.from_range(float(w.min()), float(w.max()))
 
 
-def quantized_tensors(tensors, stats, vis, rule):
+def quantized_tensors(tensors, stats, vis, rule=POLICY_RULE):
     """The file's tensors with vis_proj and the seven cells replaced by their int8 tensors
     (no fp32 copy kept), and {name: layout} of the int8 weights."""
     out = {k: v for k, v in tensors.items() if k[len("policy."):] not in set(quantized_keys())}

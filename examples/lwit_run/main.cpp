@@ -284,8 +284,8 @@ int main(int argc, char** argv) {
   if (!outputs.open(args.out, &error)) return fail(error);
   // What runs, once, for a file with a detector (the precision is the file's).
   if (agent->has_detector()) {
-    std::fprintf(stderr, "lwit-run: %s detector (%s body), fp32 policy\n", agent->detector_precision(),
-                 agent->detector_kernel_body());
+    std::fprintf(stderr, "lwit-run: %s detector (%s body), %s policy\n", agent->detector_precision(),
+                 agent->detector_kernel_body(), agent->policy_precision());
   }
   std::size_t frames_run = 0;
   const int code = run_frames({args, episode, names, *agent, executor, outputs}, &frames_run);

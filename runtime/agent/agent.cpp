@@ -474,6 +474,11 @@ const char* Agent::detector_precision() const {
   return state_->detector.precision == DetectorPrecision::kInt8 ? "int8" : "fp32";
 }
 
+const char* Agent::policy_precision() const {
+  if (!state_) return "";
+  return policy_.weights().precision == PolicyPrecision::kInt8 ? "int8" : "fp32";
+}
+
 const char* Agent::detector_kernel_body() const {
   if (!state_ || !has_detector_) return "";
   return state_->detector.precision == DetectorPrecision::kInt8 ? kernels::int8_isa_name(kernels::active_int8_isa())

@@ -15,6 +15,7 @@
 #include "policy/action_decoder.h"
 #include "policy/hier_attention.h"
 #include "policy/instruction_decoder.h"
+#include "policy/int8_policy.h"
 #include "policy/language_encoder.h"
 #include "policy/mask_decoder.h"
 #include "policy/policy_plan.h"
@@ -149,7 +150,6 @@ Status Policy::begin_episode(const char* goal, const char* const* instructions, 
   float* encoded = take<float>(arena, plan::kRow, plan::kEncoded);    // h_G, s_0..s_{L-1}
   void* encoder_at = take<void>(arena, plan::kRow, plan::kEncoder);
   if (arena.failed()) return workspace_too_small("begin_episode", workspace_bytes);
-  LanguageEncoderScratch* encoder = ::new (encoder_at) LanguageEncoderScratch;
 
   const VocabSpecials specials = find_vocab_specials(*model_);
   UnknownWords unknown;
@@ -164,9 +164,19 @@ Status Policy::begin_episode(const char* goal, const char* const* instructions, 
   }
   const int32_t* sequences[kLMax + 1];
   for (int i = 0; i <= count; ++i) sequences[i] = ids + i * kIdsPerText;
-  encode_sequences(weights_, weights_.enc_goal, sequences, id_count, 1, encoded, encoder, executor);
-  encode_sequences(weights_, weights_.enc_instr, sequences + 1, id_count + 1, count, encoded + kD,
-                   encoder, executor);
+  const bool int8 = weights_.precision == PolicyPrecision::kInt8;
+  if (int8) {
+    const std::size_t bytes = plan::kRow[plan::kEncoder].bytes;
+    LWIT_RETURN_IF_ERROR(encode_sequences_int8(weights_, weights_.int8.enc_goal, sequences, id_count, 1, encoded,
+                                               encoder_at, bytes, executor));
+    LWIT_RETURN_IF_ERROR(encode_sequences_int8(weights_, weights_.int8.enc_instr, sequences + 1, id_count + 1,
+                                               count, encoded + kD, encoder_at, bytes, executor));
+  } else {
+    LanguageEncoderScratch* encoder = ::new (encoder_at) LanguageEncoderScratch;
+    encode_sequences(weights_, weights_.enc_goal, sequences, id_count, 1, encoded, encoder, executor);
+    encode_sequences(weights_, weights_.enc_instr, sequences + 1, id_count + 1, count, encoded + kD,
+                     encoder, executor);
+  }
 
   // Commit.
   std::memset(&state_, 0, sizeof(state_));
@@ -174,6 +184,7 @@ Status Policy::begin_episode(const char* goal, const char* const* instructions, 
   state_.instruction_count = count;
   state_.reset_pending = 1;
   std::memcpy(state_.adec_h, encoded, kD * sizeof(float));  // (h_G, 0)
+  if (int8) int8_action_decoder_begin(weights_, encoded, state_);
   std::memcpy(state_.instructions, encoded + kD, static_cast<std::size_t>(count) * kD * sizeof(float));
   if (unknown_words != nullptr) *unknown_words = unknown;
   return Status::Ok();
@@ -201,9 +212,18 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
   uint8_t* stage_bytes = take<uint8_t>(arena, plan::kRow, plan::kStages);
   if (arena.failed()) return workspace_too_small("step", workspace_bytes);
   ProjectedViews projected;
-  Arena projection = stage_arena(stage_bytes, stages::kProjection);
-  LWIT_RETURN_IF_ERROR(project_views(weights_, views, features, projected_t, projection, executor,
-                                     &projected));
+  // An int8 file's projection and timesteps work in the features row (int8_policy.h).
+  const bool int8 = weights_.precision == PolicyPrecision::kInt8;
+  const std::size_t features_bytes = plan::kRow[plan::kFeatures].bytes;
+  if (int8) {
+    LWIT_RETURN_IF_ERROR(project_views_int8(weights_, views, features, features_bytes, projected_t, executor,
+                                            &projected));
+  } else {
+    Arena projection = stage_arena(stage_bytes, stages::kProjection);
+    LWIT_RETURN_IF_ERROR(project_views(weights_, views, features, projected_t, projection, executor,
+                                       &projected));
+  }
+  Arena int8_scratch(features, features_bytes);
 
   result->done = false;
   result->action = -1;
@@ -218,18 +238,28 @@ Status Policy::step(const ViewDetections* views, void* workspace, std::size_t wo
     rec.instr = state_.instr;
     if (state_.reset_pending) {  // instruction m starts: its products of s_m, once
       hier_attention_keys(weights_, s, state_, executor);
-      action_decoder_instruction(weights_, s, state_, executor);
+      if (!int8) action_decoder_instruction(weights_, s, state_, executor);
     }
-    instruction_decoder_step(weights_, *tables_, s, state_, rec.p_instr_action,
-                             rec.p_instr_object, gates, executor);
+    if (int8) {
+      LWIT_RETURN_IF_ERROR(instruction_decoder_step_int8(weights_, *tables_, s, state_, rec.p_instr_action,
+                                                         rec.p_instr_object, int8_scratch, executor));
+    } else {
+      instruction_decoder_step(weights_, *tables_, s, state_, rec.p_instr_action,
+                               rec.p_instr_object, gates, executor);
+    }
     substitute_nav(weights_, rec.p_instr_action, rec.p_instr_object, state_.prev_instr_action, q_a, q_o);
     // The stages' scratch was taken above, each stage's in its row of the plan, so the mask
     // decoder's workspace check never fires after the episode state has started to change.
     hier_attention(projected, state_, v_t, rec.view_gate,
                    stage_scratch<HierAttentionScratch>(stage_bytes, stages::kHierAttention));
-    action_decoder_step(weights_, v_t, q_a, q_o, state_, rec.p_action,
-                        stage_scratch<ActionDecoderScratch>(stage_bytes, stages::kActionDecoder),
-                        executor);
+    if (int8) {
+      LWIT_RETURN_IF_ERROR(action_decoder_step_int8(weights_, v_t, s, q_a, q_o, state_, rec.p_action,
+                                                    int8_scratch, executor));
+    } else {
+      action_decoder_step(weights_, v_t, q_a, q_o, state_, rec.p_action,
+                          stage_scratch<ActionDecoderScratch>(stage_bytes, stages::kActionDecoder),
+                          executor);
+    }
     rec.action = argmax(rec.p_action, kActions);
     rec.object = state_.prev_instr_object;
     rec.mask_det = -1;

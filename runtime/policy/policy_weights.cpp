@@ -6,6 +6,7 @@
 
 #include "lwit/policy.h"
 #include "policy/instruction_decoder.h"
+#include "policy/int8_policy.h"
 #include "policy/mask_decoder.h"
 #include "policy/tokenizer.h"
 
@@ -93,26 +94,36 @@ Status Policy::bind(const ModelFile& model, void* tables_memory, std::size_t tab
   if (vocab.count != V) {
     return Status::Error(StatusCode::kBadModel, "meta.vocab has %u words, meta.V is %u", vocab.count, V);
   }
+  if (model.meta().quantization > 1) {
+    return Status::Error(StatusCode::kBadModel, "policy: quantization %u is not supported (0 fp32, 1 int8)",
+                         model.meta().quantization);
+  }
   PolicyWeights w{};
   w.vocab_size = V;
+  w.precision = model.meta().quantization == 1 ? PolicyPrecision::kInt8 : PolicyPrecision::kFp32;
+  const bool fp32 = w.precision == PolicyPrecision::kFp32;  // else these layers are int8
   Binder b(model);
   w.emb_word = b.f32("emb_word.weight", {V, kE});
-  w.enc_goal[0] = b.lstm("enc_goal", "_l0", kE);
-  w.enc_goal[1] = b.lstm("enc_goal", "_l1", kD);
-  w.enc_instr[0] = b.lstm("enc_instr", "_l0", kE);
-  w.enc_instr[1] = b.lstm("enc_instr", "_l1", kD);
-  w.vis_proj = b.linear("vis_proj", kD, kF);
+  if (fp32) {
+    w.enc_goal[0] = b.lstm("enc_goal", "_l0", kE);
+    w.enc_goal[1] = b.lstm("enc_goal", "_l1", kD);
+    w.enc_instr[0] = b.lstm("enc_instr", "_l0", kE);
+    w.enc_instr[1] = b.lstm("enc_instr", "_l1", kD);
+    w.vis_proj = b.linear("vis_proj", kD, kF);
+  }
   w.idec_emb_action = b.f32("idec.emb_action.weight", {kNA, kD});
   w.idec_emb_object = b.f32("idec.emb_object.weight", {kNO, kD});
-  w.idec_lstm_action = b.lstm("idec.lstm_action", "", kD);
-  w.idec_lstm_object = b.lstm("idec.lstm_object", "", kD);
+  if (fp32) {
+    w.idec_lstm_action = b.lstm("idec.lstm_action", "", kD);
+    w.idec_lstm_object = b.lstm("idec.lstm_object", "", kD);
+  }
   w.idec_out_action = b.linear("idec.out_action", kNA, kD);
   w.idec_out_object = b.linear("idec.out_object", kNO, kD);
   w.p_nav_action = b.f32("idec.p_nav_action", {kNA});
   w.p_nav_object = b.f32("idec.p_nav_object", {kNO});
   w.view_weight = b.f32("hatt.view_weight", {kK, kD, kD});
   w.gate_weight = b.f32("hatt.gate_weight", {kD, kD});
-  w.adec_lstm = b.lstm("adec.lstm", "", 2 * kD + kNA + kNO);
+  if (fp32) w.adec_lstm = b.lstm("adec.lstm", "", 2 * kD + kNA + kNO);
   w.adec_out = b.linear("adec.out", kActions, kD);
   w.mdec_query = b.linear("mdec.query", kD, kD);
   w.mdec_key = b.linear("mdec.key", kD, kD);
@@ -120,6 +131,7 @@ Status Policy::bind(const ModelFile& model, void* tables_memory, std::size_t tab
   w.mdec_fc = b.linear("mdec.fc", kD, kD);
   w.mdec_bilinear = b.f32("mdec.bilinear", {kD + kNA + kNO, kD});
   LWIT_RETURN_IF_ERROR(b.status());
+  if (!fp32) LWIT_RETURN_IF_ERROR(bind_int8_policy(model, &w.int8));
   LWIT_RETURN_IF_ERROR(bind_action_kinds(model, w.action_kinds));
 
   uint32_t longest = 0;
@@ -137,7 +149,11 @@ Status Policy::bind(const ModelFile& model, void* tables_memory, std::size_t tab
   const std::uintptr_t at = reinterpret_cast<std::uintptr_t>(tables_memory);
   void* aligned = static_cast<uint8_t*>(tables_memory) + ((kAlignment - at % kAlignment) % kAlignment);
   PolicyTables* tables = ::new (aligned) PolicyTables;
-  instruction_decoder_tables(weights_, tables, serial_executor());
+  if (fp32) {
+    instruction_decoder_tables(weights_, tables, serial_executor());
+  } else {
+    int8_instruction_decoder_tables(weights_, tables);
+  }
   mask_decoder_tables(weights_, tables, serial_executor());
   tables_ = tables;
   longest_word_ = longest;

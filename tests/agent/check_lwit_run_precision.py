@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """lwit-run says once on stderr which detector precision and kernel body it runs, the
-precision read from the file (issue 14): an int8 file ("int8 detector (<body> body), fp32
+precision read from the file (issue 14): an int8 file ("int8 detector (<body> body), int8
 policy") and an fp32 file ("fp32 detector (<body> body), fp32 policy"), each run end to end
 on the first frame of an example episode (exit 0, one action line).
 
@@ -31,7 +31,7 @@ def check(exe, model, episode, precision):
     problems = []
     if p.returncode != 0:
         problems.append(f"exit {p.returncode}")
-    pattern = rf"lwit-run: {precision} detector \(([a-z0-9]+) body\), fp32 policy"
+    pattern = rf"lwit-run: {precision} detector \(([a-z0-9]+) body\), {precision} policy"
     lines = p.stderr.splitlines()
     if len(lines) != 1 or not re.fullmatch(pattern, lines[0]):
         problems.append(f"stderr {p.stderr!r}, expected one line matching {pattern!r}")

@@ -262,7 +262,7 @@ TEST_CASE("int8_lstm_cell refuses bad parameters and too small a scratch") {
   w.hh_shift = shifts.data();
   st = lwit::int8_lstm_cell(w, k.x.data(), h.data(), c.data(), h.data(), c.data(), scratch.arena, ex);
   CHECK(std::string(st.message).find("gate row 5") != std::string::npos);
-  lwit_test::TestArena small(lwit::kInt8GemmScratchBytes);  // no room beside the GEMM's block
+  lwit_test::TestArena small(lwit::int8_gemm_scratch_bytes(1, k.w.input > k.w.hidden ? k.w.input : k.w.hidden));  // no room beside the GEMM's block
   st = lwit::int8_lstm_cell(k.w, k.x.data(), h.data(), c.data(), h.data(), c.data(), small.arena, ex);
   CHECK(st.code == lwit::StatusCode::kWorkspaceTooSmall);
   CHECK(h == k.h0);  // nothing written on a refusal

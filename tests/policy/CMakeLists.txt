@@ -18,4 +18,15 @@ lwit_add_doctest(test_policy_state SOURCES test_policy_state.cpp policy_fixture.
 lwit_add_doctest(test_policy_plan SOURCES test_policy_plan.cpp policy_fixture.cpp
   LABELS policy FIXTURES policy_ref LIBS lwit_io)
 
+# The int8 policy (issue 14) against its simulation (fixture policy_int8_ref: the int8 model
+# fixture's file through converters/lwit/int8_policy.py over the policy episodes).
+add_test(NAME fixtures_policy_int8
+  COMMAND ${LWIT_PYTHON} -m lwit.fixtures.policy_int8 ${LWIT_FIXTURES_DIR}/model_int8
+    ${LWIT_FIXTURES_DIR}/policy ${LWIT_FIXTURES_DIR}/policy_int8)
+set_tests_properties(fixtures_policy_int8 PROPERTIES FIXTURES_SETUP policy_int8_ref
+  FIXTURES_REQUIRED "policy_ref;model_int8_ref" LABELS "python;fixtures"
+  ENVIRONMENT "PYTHONPATH=${LWIT_CONVERTERS_DIR}")
+lwit_add_doctest(test_policy_int8 SOURCES test_policy_int8.cpp policy_fixture.cpp
+  LABELS "policy;int8" FIXTURES "policy_ref;model_int8_ref;policy_int8_ref" LIBS lwit_io lwit_threads)
+
 lwit_test_costs(SANITIZED test_policy_plan 145)

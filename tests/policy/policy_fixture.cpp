@@ -71,15 +71,21 @@ Episode load_episode(const std::string& name) {
     for (int k = 0; k < lwit::kK; ++k) fill_view(dir + "/" + det.find(kViews[k]).string(), &views[k]);
     e.frames.push_back(std::move(views));
   }
-  std::ifstream in(dir + "/reference.jsonl");
-  std::string line;
+  e.reference = read_jsonl(dir + "/reference.jsonl");
+  return e;
+}
+
+std::vector<lwit_io::JsonDocument> read_jsonl(const std::string& path) {
+  std::vector<lwit_io::JsonDocument> out;
+  std::ifstream in(path);
+  std::string line, error;
   while (std::getline(in, line)) {
     lwit_io::JsonDocument rec;
-    REQUIRE_MESSAGE(lwit_io::parse_json(line, "reference.jsonl", &rec, &error), error);
-    e.reference.push_back(std::move(rec));
+    REQUIRE_MESSAGE(lwit_io::parse_json(line, path, &rec, &error), error);
+    out.push_back(std::move(rec));
   }
-  REQUIRE(!e.reference.empty());
-  return e;
+  REQUIRE_MESSAGE(!out.empty(), path << ": no records");
+  return out;
 }
 
 std::vector<float> floats(const lwit_io::JsonValue& array) {

@@ -37,6 +37,9 @@ Episode load_episode(const std::string& name);
 
 std::vector<float> floats(const lwit_io::JsonValue& array);
 
+// One JSON document per line of a file (at least one).
+std::vector<lwit_io::JsonDocument> read_jsonl(const std::string& path);
+
 // A policy workspace of exactly kPolicyWorkspaceBytes (shared by a test program).
 std::vector<uint8_t>& workspace();
 // Tables memory of exactly kPolicyTablesBytes for Policy::bind (shared by a test program:

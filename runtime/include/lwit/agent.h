@@ -175,9 +175,12 @@ class LWIT_API Agent {
   // The detector's precision, read from the weight file: "fp32" or "int8" ("" without a
   // detector or before init); and the kernel body its layers run on this CPU for that
   // precision ("avx512", "avx2", "plain", "neon" for fp32; kernels/int8's body names, e.g.
-  // "avx512bw", "avx512vnni", for int8). The policy runs fp32 in either file.
+  // "avx512bw", "avx512vnni", for int8).
   const char* detector_precision() const;
   const char* detector_kernel_body() const;
+  // The policy's precision, read from the weight file: "fp32" or "int8" (its vis_proj and
+  // LSTM cells in int8 on the int8 body; "" before init).
+  const char* policy_precision() const;
   // The workspace holds two detector arenas (kAgentConcurrentWorkspaceBytes).
   bool concurrent_views() const { return concurrent_views_; }
   const ModelFile& model() const { return model_; }

@@ -104,7 +104,12 @@ struct PolicyEpisodeState {
   // decoder's W_ih times s_m.
   float instr_view_keys[kK][kD];
   float instr_gate_key[kD];
-  float instr_adec_gates[4 * kD];
+  float instr_adec_gates[4 * kD];  // fp32 files only
+  // An int8 file's decoder states (weights/FORMAT.md "The int8 policy"): h as u8 codes of
+  // each cell's h quantisation, c as int16 (2^-cell_shift). The float h fields above then
+  // hold these h codes dequantised (what the out layers read); the float c fields stay 0.
+  uint8_t idec_hq_action[kD], idec_hq_object[kD], adec_hq[kD];
+  int16_t idec_cq_action[kD], idec_cq_object[kD], adec_cq[kD];
 };
 
 // Products of the weights alone that a timestep would otherwise recompute from whole weight
@@ -120,8 +125,16 @@ struct PolicyEpisodeState {
 // weights of a row summing to 1, W (sum_j a_ij (W_v x_j + b_v)) + b = (W W_v) (sum_j a_ij
 // x_j) + (W b_v + b). Two d x d products per call instead of four.
 struct PolicyTables {
-  float idec_action_inputs[kNA][4 * kD];  // W_ih^ia E_a[a]
-  float idec_object_inputs[kNO][4 * kD];  // W_ih^io E_o[o]
+  // fp32: W_ih^ia E_a[a] and W_ih^io E_o[o]. int8: the int32 accumulators W_ih (x - zx) of
+  // the rows' x codes, the exact integer products the cell would compute from them.
+  union {
+    float idec_action_inputs[kNA][4 * kD];
+    int32_t idec_action_acc[kNA][4 * kD];
+  };
+  union {
+    float idec_object_inputs[kNO][4 * kD];
+    int32_t idec_object_acc[kNO][4 * kD];
+  };
   float mdec_query_key[kD][kD];           // W_q^T W_k
   float mdec_key_bias[kD];                // W_k^T b_q
   float mdec_fc_value[kD][kD];            // W W_v
@@ -132,8 +145,40 @@ struct PolicyTables {
 // slack to align them to kAlignment inside memory of any alignment.
 constexpr std::size_t kPolicyTablesBytes = sizeof(PolicyTables) + kAlignment;
 
-// Pointers to the policy tensors inside the mapped weight file (PyTorch layouts).
+// The precision of a file's policy (meta.quantization): fp32, or int8 with vis_proj and
+// the seven LSTM cells quantised (SPEC section 8; the rest stays fp32).
+enum class PolicyPrecision : uint8_t { kFp32 = 0, kInt8 = 1 };
+
+// An int8 file's quantised policy layers (weights/FORMAT.md "Integer LSTM", "The int8
+// policy"), pointers into the mapped file: s8 weights in layout 4 (rows of ld bytes) with
+// their row sums, per-row requantisation, the int32 bias; u8 activations (real = scale *
+// (code - zero_point)).
+struct PolicyInt8Weights {
+  struct Cell {
+    int32_t input = 0, ld_ih = 0, ld_hh = 0;
+    const int8_t *w_ih = nullptr, *w_hh = nullptr;
+    const int32_t *ih_row_sums = nullptr, *hh_row_sums = nullptr, *bias = nullptr;
+    const int32_t *ih_multiplier = nullptr, *ih_shift = nullptr;
+    const int32_t *hh_multiplier = nullptr, *hh_shift = nullptr;
+    float input_scale = 1.0f, h_scale = 1.0f;
+    int32_t input_zero_point = 0, h_zero_point = 0, h_multiplier = 0, h_shift = 1, cell_shift = 15;
+  };
+  struct Linear {
+    const int8_t* weight = nullptr;  // [out rows of ld bytes]
+    int32_t ld = 0;
+    const int32_t *row_sums = nullptr, *bias = nullptr, *multiplier = nullptr, *shift = nullptr;
+    float input_scale = 1.0f, output_scale = 1.0f;
+    int32_t input_zero_point = 0, output_zero_point = 0;
+  };
+  Cell enc_goal[2], enc_instr[2];  // layers 0, 1
+  Cell idec_action, idec_object, adec;
+  Linear vis_proj;  // d x F, ReLU
+};
+
+// Pointers to the policy tensors inside the mapped weight file (PyTorch layouts). In an int8
+// file the quantised layers' fp32 pointers are null and `int8` holds them.
 struct PolicyWeights {
+  PolicyPrecision precision;
   struct Lstm { const float *w_ih, *w_hh, *b_ih, *b_hh; };
   struct Linear { const float *weight, *bias; };
   uint32_t vocab_size;
@@ -153,6 +198,7 @@ struct PolicyWeights {
   Linear mdec_query, mdec_key, mdec_value, mdec_fc;
   const float* mdec_bilinear;      // (d + N_A + N_O) x d
   ActionKind action_kinds[kActions];
+  PolicyInt8Weights int8;
 };
 
 class LWIT_API Policy {

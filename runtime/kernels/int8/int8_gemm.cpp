@@ -182,19 +182,21 @@ Status check(int M, int N, int K, const Int8Weights& W, const void* X, const Int
 
 // The block loop: pack a block of panels (in parallel), then run its (row block, panel)
 // items, panel first so that each thread keeps its panels in cache while W streams.
+// compact: a block of X's panels only (int8_gemm_scratch_bytes), else kInt8GemmBlockBytes.
 Status run(int M, int N, int K, const Int8Weights& W, const PackX& pack, const Int8Requant& rq,
-           const Int8Output& out, Arena& scratch, Executor& executor) {
+           const Int8Output& out, Arena& scratch, Executor& executor, bool compact = false) {
   const std::size_t mark = scratch.mark();
-  uint8_t* packed = scratch.alloc<uint8_t>(kInt8GemmBlockBytes);
+  const std::size_t block_bytes = compact ? int8_gemm_block_bytes(N, K) : kInt8GemmBlockBytes;
+  uint8_t* packed = scratch.alloc<uint8_t>(block_bytes);
   if (!packed) {
     return Status::Error(StatusCode::kWorkspaceTooSmall, "int8 gemm: needs %zu scratch bytes",
-                         kInt8GemmScratchBytes);
+                         compact ? int8_gemm_scratch_bytes(N, K) : kInt8GemmScratchBytes);
   }
   const int8_detail::Int8GemmBody& body = int8_detail::active_int8_body();
   const int kq = (K + 3) / 4;
   const long panel_bytes = long(kq) * kNr * 4;
   const int all_panels = (N + kNr - 1) / kNr;
-  const long fit = long(kInt8GemmBlockBytes) / panel_bytes;
+  const long fit = long(block_bytes) / panel_bytes;
   const int block_panels = fit < all_panels ? int(fit) : all_panels;
   const int row_blocks = (M + body.mr - 1) / body.mr;
   int8_detail::Int8Block p{M, N, kq, W.data, W.ldw, W.row_sums, &rq, &out, packed, panel_bytes, 0, 0};
@@ -234,7 +236,8 @@ namespace {
 // int8_gemm / int8_gemm_xt: X (ld >= ld_min) packed by `packer`.
 Status plain_gemm(void (*packer)(const void*, int, int, int, uint8_t*), const char* ld_name,
                   int ld_min, int M, int N, int K, const Int8Weights& W, const uint8_t* X, int ld,
-                  const Int8Requant& rq, const Int8Output& out, Arena& scratch, Executor& executor) {
+                  const Int8Requant& rq, const Int8Output& out, Arena& scratch, Executor& executor,
+                  bool compact = false) {
   LWIT_RETURN_IF_ERROR(check(M, N, K, W, X, rq, out));
   if (ld < ld_min) {
     return Status::Error(StatusCode::kInvalidArgument, "int8 gemm: %s %d < %d", ld_name, ld, ld_min);
@@ -243,7 +246,7 @@ Status plain_gemm(void (*packer)(const void*, int, int, int, uint8_t*), const ch
   PackX pack;
   pack.pack_panel = packer;
   pack.ctx = &g;
-  return run(M, N, K, W, pack, rq, out, scratch, executor);
+  return run(M, N, K, W, pack, rq, out, scratch, executor, compact);
 }
 
 }  // namespace
@@ -257,6 +260,12 @@ Status int8_gemm_xt(int M, int N, int K, const Int8Weights& W, const uint8_t* Xt
                     const Int8Requant& rq, const Int8Output& out, Arena& scratch,
                     Executor& executor) {
   return plain_gemm(&pack_transposed, "ldxt", K, M, N, K, W, Xt, ldxt, rq, out, scratch, executor);
+}
+
+Status int8_gemm_xt_compact(int M, int N, int K, const Int8Weights& W, const uint8_t* Xt, int ldxt,
+                            const Int8Requant& rq, const Int8Output& out, Arena& scratch,
+                            Executor& executor) {
+  return plain_gemm(&pack_transposed, "ldxt", K, M, N, K, W, Xt, ldxt, rq, out, scratch, executor, true);
 }
 
 Status int8_conv2d(const Conv2dShape& s, const uint8_t* input, const Int8Weights& W,

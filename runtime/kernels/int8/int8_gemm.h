@@ -27,8 +27,9 @@
 // sum_k W[i, k] (int8_row_sums() computes it; the converter can store it): the bodies apply
 // the zero point through it instead of subtracting zx from every activation.
 //
-// Scratch: kInt8GemmScratchBytes from the arena for the call (one block of packed X),
-// released before return. Never allocates, never throws.
+// Scratch: kInt8GemmScratchBytes from the arena for the call (one block of packed X; the
+// _compact call takes int8_gemm_scratch_bytes(N, K): a block of X's panels only), released
+// before return. Never allocates, never throws.
 #pragma once
 
 #include <cstddef>
@@ -48,6 +49,15 @@ constexpr std::size_t kInt8GemmBlockBytes = std::size_t(2) << 20;
 constexpr std::size_t kInt8GemmScratchBytes = kInt8GemmBlockBytes + 64;
 static_assert(kInt8GemmBlockBytes >= std::size_t(kInt8MaxK) * kInt8Panel,
               "a block holds at least one panel of the longest K");
+
+// The packed-X block of an N-column, K-deep product: its whole panels, at most
+// kInt8GemmBlockBytes (the block size only changes how the work is scheduled, never the bits).
+constexpr std::size_t int8_gemm_block_bytes(long N, long K) {
+  const std::size_t all = std::size_t((N + kInt8Panel - 1) / kInt8Panel) * std::size_t((K + 3) / 4 * 4) *
+                          std::size_t(kInt8Panel);
+  return all < kInt8GemmBlockBytes ? all : kInt8GemmBlockBytes;
+}
+constexpr std::size_t int8_gemm_scratch_bytes(long N, long K) { return int8_gemm_block_bytes(N, K) + 64; }
 
 struct Int8Weights {
   const int8_t* data = nullptr;      // [M rows, ldw bytes each]
@@ -88,6 +98,13 @@ Status int8_gemm(int M, int N, int K, const Int8Weights& W, const uint8_t* X, in
 Status int8_gemm_xt(int M, int N, int K, const Int8Weights& W, const uint8_t* Xt, int ldxt,
                     const Int8Requant& rq, const Int8Output& out, Arena& scratch,
                     Executor& executor);
+
+// int8_gemm_xt with a block of X's panels only (int8_gemm_scratch_bytes(N, K) of scratch,
+// at most kInt8GemmScratchBytes): the same bits, for small products in a small workspace (the
+// policy's vis_proj and LSTM cells).
+Status int8_gemm_xt_compact(int M, int N, int K, const Int8Weights& W, const uint8_t* Xt, int ldxt,
+                            const Int8Requant& rq, const Int8Output& out, Arena& scratch,
+                            Executor& executor);
 
 // Convolution (conv2d.h's shape and semantics; groups = 1) of a u8 CHW image with zero
 // point zx: the padding is zx (real zero). W row o = weights [in_c, kh, kw] of output channel

@@ -68,7 +68,7 @@ Status matvecs(int M, int K, int batch, const Int8Weights& W, const uint8_t* v,
   out.i32 = acc;
   out.ld = M;
   out.transposed = true;
-  return int8_gemm_xt(M, batch, K, W, v, K, rq, out, scratch, executor);
+  return int8_gemm_xt_compact(M, batch, K, W, v, K, rq, out, scratch, executor);
 }
 
 }  // namespace
@@ -100,40 +100,74 @@ Status int8_lstm_cell(const Int8LstmCellWeights& w, const uint8_t* x, const uint
   return int8_lstm_cells(w, 1, x, h, c, h_out, c_out, scratch, executor);
 }
 
-Status int8_lstm_cells(const Int8LstmCellWeights& w, int batch, const uint8_t* x,
-                       const uint8_t* h, const int16_t* c, uint8_t* h_out, int16_t* c_out,
-                       Arena& scratch, Executor& executor) {
-  LWIT_RETURN_IF_ERROR(check(w, h, c, h_out, c_out));
-  if (batch < 1) {
-    return Status::Error(StatusCode::kInvalidArgument, "int8 lstm cell: batch %d < 1", batch);
-  }
+namespace {
+
+// The gates of `batch` cells from their accumulators (acc_ih null: a zero input), then the
+// pointwise step of each.
+void finish_cells(const Int8LstmCellWeights& w, int batch, const int32_t* acc_hh,
+                  const int32_t* acc_ih, const int16_t* c, uint8_t* h_out, int16_t* c_out,
+                  int16_t* gates) {
   const int H = w.hidden, M = 4 * H;
-  ArenaScope scope(scratch);
-  int32_t* acc_hh = scratch.alloc<int32_t>(std::size_t(M) * batch);
-  int32_t* acc_ih = scratch.alloc<int32_t>(std::size_t(M) * batch);
-  int16_t* gates = scratch.alloc<int16_t>(std::size_t(M));
-  if (scratch.failed()) {
-    return Status::Error(StatusCode::kWorkspaceTooSmall, "int8 lstm cell: needs %zu scratch bytes",
-                         int8_lstm_cell_scratch_bytes(H, batch));
-  }
-  LWIT_RETURN_IF_ERROR(
-      matvecs(M, H, batch, w.w_hh, h, w.h_zero_point, w.bias, acc_hh, scratch, executor));
-  if (x != nullptr) {
-    LWIT_RETURN_IF_ERROR(matvecs(M, w.input, batch, w.w_ih, x, w.input_zero_point, nullptr,
-                                 acc_ih, scratch, executor));
-  }
   for (int b = 0; b < batch; ++b) {
     const int32_t* ah = acc_hh + std::size_t(b) * M;
-    const int32_t* ai = acc_ih + std::size_t(b) * M;
+    const int32_t* ai = acc_ih ? acc_ih + std::size_t(b) * M : nullptr;
     for (int r = 0; r < M; ++r) {
       int64_t g = round_shift(int64_t(ah[r]) * w.hh_multiplier[r], w.hh_shift[r]);
-      if (x != nullptr) g += round_shift(int64_t(ai[r]) * w.ih_multiplier[r], w.ih_shift[r]);
+      if (ai != nullptr) g += round_shift(int64_t(ai[r]) * w.ih_multiplier[r], w.ih_shift[r]);
       gates[r] = int16_t(sat16(g));
     }
     const std::size_t row = std::size_t(b) * H;
     int8_lstm_pointwise(gates, c + row, H, w.cell_shift, w.h_zero_point, w.h_multiplier,
                         w.h_shift, h_out + row, c_out + row);
   }
+}
+
+// The recurrent half's scratch and product, shared by both entry points.
+Status recurrent(const Int8LstmCellWeights& w, int batch, const uint8_t* h, const int16_t* c,
+                 const uint8_t* h_out, const int16_t* c_out, bool with_x, Arena& scratch,
+                 Executor& executor, int32_t** acc_hh, int32_t** acc_ih, int16_t** gates) {
+  LWIT_RETURN_IF_ERROR(check(w, h, c, h_out, c_out));
+  if (batch < 1) {
+    return Status::Error(StatusCode::kInvalidArgument, "int8 lstm cell: batch %d < 1", batch);
+  }
+  const int H = w.hidden, M = 4 * H;
+  *acc_hh = scratch.alloc<int32_t>(std::size_t(M) * batch);
+  *acc_ih = scratch.alloc<int32_t>(std::size_t(M) * batch);
+  *gates = scratch.alloc<int16_t>(std::size_t(M));
+  if (scratch.failed()) {
+    return Status::Error(StatusCode::kWorkspaceTooSmall, "int8 lstm cell: needs %zu scratch bytes",
+                         int8_lstm_cell_scratch_bytes(H, batch, with_x ? w.input : H));
+  }
+  return matvecs(M, H, batch, w.w_hh, h, w.h_zero_point, w.bias, *acc_hh, scratch, executor);
+}
+
+}  // namespace
+
+Status int8_lstm_cells(const Int8LstmCellWeights& w, int batch, const uint8_t* x,
+                       const uint8_t* h, const int16_t* c, uint8_t* h_out, int16_t* c_out,
+                       Arena& scratch, Executor& executor) {
+  ArenaScope scope(scratch);
+  int32_t *acc_hh = nullptr, *acc_ih = nullptr;
+  int16_t* gates = nullptr;
+  LWIT_RETURN_IF_ERROR(recurrent(w, batch, h, c, h_out, c_out, true, scratch, executor, &acc_hh,
+                                 &acc_ih, &gates));
+  if (x != nullptr) {
+    LWIT_RETURN_IF_ERROR(matvecs(4 * w.hidden, w.input, batch, w.w_ih, x, w.input_zero_point,
+                                 nullptr, acc_ih, scratch, executor));
+  }
+  finish_cells(w, batch, acc_hh, x != nullptr ? acc_ih : nullptr, c, h_out, c_out, gates);
+  return Status::Ok();
+}
+
+Status int8_lstm_cell_input_acc(const Int8LstmCellWeights& w, const int32_t* acc_ih,
+                                const uint8_t* h, const int16_t* c, uint8_t* h_out,
+                                int16_t* c_out, Arena& scratch, Executor& executor) {
+  ArenaScope scope(scratch);
+  int32_t *acc_hh = nullptr, *unused = nullptr;
+  int16_t* gates = nullptr;
+  LWIT_RETURN_IF_ERROR(recurrent(w, 1, h, c, h_out, c_out, false, scratch, executor, &acc_hh,
+                                 &unused, &gates));
+  finish_cells(w, 1, acc_hh, acc_ih, c, h_out, c_out, gates);
   return Status::Ok();
 }
 

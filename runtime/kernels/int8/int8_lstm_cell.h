@@ -8,7 +8,7 @@
 //   h'  = clamp(zh + r(o tanh(c') * mult_h, shift_h), 0, 255)                          u8
 //
 // r(v, s) = (v + 2^(s-1)) >> s, the int8 GEMM's one rounding rule. The two matrix-vector
-// products are int8_gemm_xt calls with one column (int32 outputs), so they run on the active
+// products are int8_gemm_xt_compact calls (int32 outputs), so they run on the active
 // int8 body and split over the executor's threads; the pointwise part is plain integer C++,
 // the same on every body. Hence the same bits on every CPU, body and thread count.
 // Never allocates, never throws.
@@ -44,10 +44,11 @@ struct Int8LstmCellWeights {
   int32_t cell_shift = 15;       // c = c_q * 2^-cell_shift, 8..15
 };
 
-// Scratch of one call for hidden size H and `batch` cells: the two int32 gate accumulators,
-// the int16 gates and the int8 GEMM's block, each 64-byte aligned.
-constexpr std::size_t int8_lstm_cell_scratch_bytes(int hidden, int batch = 1) {
-  return kInt8GemmScratchBytes +
+// Scratch of one call for hidden size H, `batch` cells and I = input: the two int32 gate
+// accumulators, the int16 gates and the int8 GEMM's block (int8_gemm_scratch_bytes of the
+// longer product; at most kInt8GemmScratchBytes, the default's), each 64-byte aligned.
+constexpr std::size_t int8_lstm_cell_scratch_bytes(int hidden, int batch = 1, int input = kInt8MaxK) {
+  return int8_gemm_scratch_bytes(batch, input > hidden ? input : hidden) +
          2 * (std::size_t(16) * std::size_t(hidden) * std::size_t(batch) + kAlignment) +
          (std::size_t(8) * std::size_t(hidden) + kAlignment);
 }
@@ -69,6 +70,13 @@ Status int8_lstm_cell(const Int8LstmCellWeights& w, const uint8_t* x, const uint
 Status int8_lstm_cells(const Int8LstmCellWeights& w, int batch, const uint8_t* x,
                        const uint8_t* h, const int16_t* c, uint8_t* h_out, int16_t* c_out,
                        Arena& scratch, Executor& executor);
+
+// int8_lstm_cell with W_ih (x - zx) given as its int32 accumulators acc_ih [4H] (e.g. a
+// table of an embedding row's products), or nullptr for a zero input: the same bits as
+// int8_lstm_cell on that x. Scratch: int8_lstm_cell_scratch_bytes(H, 1, H).
+Status int8_lstm_cell_input_acc(const Int8LstmCellWeights& w, const int32_t* acc_ih,
+                                const uint8_t* h, const int16_t* c, uint8_t* h_out,
+                                int16_t* c_out, Arena& scratch, Executor& executor);
 
 // The pointwise half: gates (4H) are the Q3.12 pre-activations; c -> c_out, h codes -> h_out
 // (may alias c / nothing else). For callers that assemble the gates themselves.
