@@ -45,6 +45,11 @@ void instruction_decoder_step(const PolicyWeights& w, const PolicyTables& tables
                         state.idec_h_action, state.idec_c_action, gates, executor);
   lstm_cell_input_gates(cell(w.idec_lstm_object), x_o, state.idec_h_object, state.idec_c_object,
                         state.idec_h_object, state.idec_c_object, gates, executor);
+  instruction_decoder_outputs(w, state, p_ia, p_io, executor);
+}
+
+void instruction_decoder_outputs(const PolicyWeights& w, PolicyEpisodeState& state, float* p_ia,
+                                 float* p_io, Executor& executor) {
   gemv(kNA, kD, w.idec_out_action.weight, kD, state.idec_h_action, w.idec_out_action.bias, p_ia,
        false, executor);
   gemv(kNO, kD, w.idec_out_object.weight, kD, state.idec_h_object, w.idec_out_object.bias, p_io,

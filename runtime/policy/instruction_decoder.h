@@ -16,6 +16,11 @@ void instruction_decoder_step(const PolicyWeights& w, const PolicyTables& tables
                               PolicyEpisodeState& state, float* p_ia, float* p_io, float* gates,
                               Executor& executor);
 
+// p^ia, p^io (softmax of the out layers on the state's float h) and their argmaxes into the
+// state's prev_instr_* (the end of either precision's step).
+void instruction_decoder_outputs(const PolicyWeights& w, PolicyEpisodeState& state, float* p_ia,
+                                 float* p_io, Executor& executor);
+
 // W_ih E_a[a] and W_ih E_o[o] for every action a and object o (PolicyTables).
 void instruction_decoder_tables(const PolicyWeights& w, PolicyTables* tables, Executor& executor);
 

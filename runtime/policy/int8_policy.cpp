@@ -9,6 +9,7 @@
 #include "detector/int8/int8_ops.h"
 #include "kernels/gemv.h"
 #include "kernels/softmax.h"
+#include "policy/instruction_decoder.h"
 
 namespace lwit {
 namespace {
@@ -35,16 +36,8 @@ Status encode_sequences_int8(const PolicyWeights& w, const PolicyInt8Weights::Ce
   std::memset(st->c0, 0, sizeof(int16_t) * n * kD);
   std::memset(st->c1, 0, sizeof(int16_t) * n * kD);
 
-  // Longest first, so that the sequences still running at position t are a prefix.
   int order[kMaxSequences];
-  for (int i = 0; i < n; ++i) order[i] = i;
-  for (int i = 1; i < n; ++i) {
-    for (int j = i; j > 0 && counts[order[j]] > counts[order[j - 1]]; --j) {
-      const int t = order[j];
-      order[j] = order[j - 1];
-      order[j - 1] = t;
-    }
-  }
+  longest_first(counts, n, order);
   const int longest = n > 0 ? counts[order[0]] : 0;
   const Int8Activation x0 = x_act(layers[0]);
   for (int t = 0; t < longest; ++t) {
@@ -132,14 +125,7 @@ Status instruction_decoder_step_int8(const PolicyWeights& w, const PolicyTables&
                                                 state.idec_hq_object, state.idec_cq_object, scratch, executor));
   int8_dequantize(state.idec_hq_action, kD, h_act(ca), state.idec_h_action, serial_executor());
   int8_dequantize(state.idec_hq_object, kD, h_act(co), state.idec_h_object, serial_executor());
-  gemv(kNA, kD, w.idec_out_action.weight, kD, state.idec_h_action, w.idec_out_action.bias, p_ia,
-       false, executor);
-  gemv(kNO, kD, w.idec_out_object.weight, kD, state.idec_h_object, w.idec_out_object.bias, p_io,
-       false, executor);
-  softmax(p_ia, kNA, p_ia);
-  softmax(p_io, kNO, p_io);
-  state.prev_instr_action = argmax(p_ia, kNA);
-  state.prev_instr_object = argmax(p_io, kNO);
+  instruction_decoder_outputs(w, state, p_ia, p_io, executor);
   return Status::Ok();
 }
 

@@ -25,6 +25,17 @@ void layer_step(const PolicyWeights::Lstm& l, int input, int active, const float
 
 }  // namespace
 
+void longest_first(const int* counts, int n, int* order) {
+  for (int i = 0; i < n; ++i) order[i] = i;
+  for (int i = 1; i < n; ++i) {
+    for (int j = i; j > 0 && counts[order[j]] > counts[order[j - 1]]; --j) {
+      const int t = order[j];
+      order[j] = order[j - 1];
+      order[j - 1] = t;
+    }
+  }
+}
+
 void encode_sequences(const PolicyWeights& w, const PolicyWeights::Lstm* layers,
                       const int32_t* const* ids, const int* counts, int n, float* out,
                       LanguageEncoderScratch* scratch, Executor& executor) {
@@ -40,16 +51,8 @@ void encode_sequences(const PolicyWeights& w, const PolicyWeights::Lstm* layers,
   std::memset(h1, 0, sizeof(float) * n * kD);
   std::memset(c1, 0, sizeof(float) * n * kD);
 
-  // Longest first, so that the sequences still running at position t are a prefix.
   int order[kMaxSequences];
-  for (int i = 0; i < n; ++i) order[i] = i;
-  for (int i = 1; i < n; ++i) {
-    for (int j = i; j > 0 && counts[order[j]] > counts[order[j - 1]]; --j) {
-      const int t = order[j];
-      order[j] = order[j - 1];
-      order[j - 1] = t;
-    }
-  }
+  longest_first(counts, n, order);
   const int longest = n > 0 ? counts[order[0]] : 0;
   for (int t = 0; t < longest; ++t) {
     int active = 0;

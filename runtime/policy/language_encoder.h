@@ -26,6 +26,10 @@ struct LanguageEncoderScratch {
   alignas(kAlignment) float gates_ih[kMaxSequences * 4 * kD];
 };
 
+// order[0..n): the sequences longest first (stable), so that those still running at
+// position t are a prefix.
+void longest_first(const int* counts, int n, int* order);
+
 // out[i * kD ..] = encoder(ids[i][0..counts[i])) for i < n. The caller guarantees
 // 1 <= n <= kMaxSequences, counts >= 1 and valid vocabulary indices (begin_episode checks
 // the texts and the instruction count first).
