@@ -25,6 +25,8 @@ class Stats:
 
     def add(self, t):
         x = t.detach().reshape(-1)
+        if x.numel() == 0:  # e.g. the mask head's input on a view without detections
+            return
         self.count += x.numel()
         self.lo = min(self.lo, float(x.min()))
         self.hi = max(self.hi, float(x.max()))

@@ -74,15 +74,23 @@ def quantize_bias(name, b, in_scale, w_scales):
     return q.astype(np.int32)
 
 
-def layer_tensors(layer, w, b, act_in, act_out, residual=None):
+def layer_tensors(layer, w, b, act_in, act_out, residual=None, rounding=None):
     """{name: array} and {name: layout} of the quantised layer `layer` (a file name prefix,
     e.g. detector.backbone.body.conv1) with float32 weight w [out, ...] (rows = output
     channels) and bias b [out]. act_in, act_out: Activation. residual: the Activation of a
-    tensor added into the accumulator before requantisation (FORMAT.md), or None."""
+    tensor added into the accumulator before requantisation (FORMAT.md), or None.
+    rounding: None (codes to nearest, bias as given) or a function (w, b, scales) ->
+    (s8 codes, bias) choosing them otherwise (int8_rounding.round_layer)."""
     w = np.asarray(w, np.float32)
     x = f"{layer}.weight"
     scales = weight_scales(w)
-    q = quantize_weight(w, scales)
+    if rounding is None:
+        q = quantize_weight(w, scales)
+    else:
+        q, b = rounding(w, b, scales)
+        q = np.asarray(q)
+        if q.dtype != np.int8 or q.shape != w.shape or np.any(q == -128):
+            raise ValueError(f"{x}: rounding gave {q.dtype} {list(q.shape)} codes, not int8 {list(w.shape)} in [-127, 127]")
     real = np.float64(act_in.scale) * scales.astype(np.float64) / np.float64(act_out.scale)
     try:
         mult, shift = int8_scheme.quantize_multiplier(real)

@@ -19,7 +19,7 @@ The deconvolution conv5_mask (PyTorch weight [in, out, 2, 2]) is stored as the i
 [out, 2, 2, in] (FORMAT.md): rows = output channels, each the 4 taps' K = in weights."""
 import numpy as np
 
-from . import calibration, int8_layers, lwt_format
+from . import calibration, int8_layers, int8_rounding, lwt_format
 from .detector import RESNET50_BLOCKS
 
 DECONV = "roi_heads.mask_predictor.conv5_mask"
@@ -72,9 +72,17 @@ def layer_graph():
     return layers, observed
 
 
-def collect_stats(model, views, log=None):
-    """{tensor id: calibration.Stats} of the fp32 model on the views."""
-    return calibration.collect(model, views, layer_graph()[1], log=log)
+def collect_stats(model, views, log=None, layer_inputs=False):
+    """{tensor id: calibration.Stats} of the fp32 model on the views; with layer_inputs,
+    also {layer: int8_rounding.LayerInputs} (for quantized_tensors' rounding), same pass."""
+    layers = [layer for layer, _, _, _ in layer_graph()[0]] if layer_inputs else []
+    inputs, handles = int8_rounding.attach(model, layers)
+    try:
+        stats = calibration.collect(model, views, layer_graph()[1], log=log)
+    finally:
+        for h in handles:
+            h.remove()
+    return (stats, inputs) if layer_inputs else stats
 
 
 def activations(stats, rule):
@@ -83,20 +91,31 @@ def activations(stats, rule):
             for tid, s in sorted(stats.items())}
 
 
-def quantized_tensors(tensors, acts):
+def quantized_tensors(tensors, acts, inputs=None, rounding="nearest", bias_correction=False, bias_offsets=None):
     """The int8 detector's file tensors: `tensors` (the fp32 file's, folded) with each
     quantised layer's weight and bias replaced by layer_tensors' (no fp32 copy kept), and
-    {name: layout} of the int8 weights."""
+    {name: layout} of the int8 weights. inputs: {layer: int8_rounding.LayerInputs} from
+    collect_stats, needed by rounding "gptq" and bias_correction (int8_rounding).
+    bias_offsets: {layer: float array [out]} added to the layer's float bias before it is
+    quantised (int8_bias's empirical correction)."""
+    if (rounding != "nearest" or bias_correction) and inputs is None:
+        raise ValueError(f"weight rounding {rounding!r} / bias correction need the layers' calibration inputs")
     layers, _ = layer_graph()
     out = {k: v for k, v in tensors.items() if not k.endswith(lwt_format.WINOGRAD_F4_SUFFIX)}
     layouts = {}
     for layer, t_in, t_out, t_res in layers:
         name = f"detector.{layer}"
         w, b = out.pop(f"{name}.weight"), out.pop(f"{name}.bias")
+        if bias_offsets and name in bias_offsets:
+            b = (np.asarray(b, np.float64) + bias_offsets[name]).astype(np.float32)
         if layer == DECONV:
             w = np.ascontiguousarray(np.transpose(w, (1, 2, 3, 0)))  # [in, out, kh, kw] -> [out, kh, kw, in]
+        rnd = None
+        if rounding != "nearest" or bias_correction:
+            def rnd(w, b, scales, li=inputs[layer], deconv=layer == DECONV):
+                return int8_rounding.round_layer(w, b, scales, li, rounding, bias_correction, deconv)
         t, lay = int8_layers.layer_tensors(name, w, b, acts[t_in], acts[t_out],
-                                           residual=acts[t_res] if t_res else None)
+                                           residual=acts[t_res] if t_res else None, rounding=rnd)
         out.update(t)
         layouts.update(lay)
     return out, layouts

@@ -36,6 +36,8 @@ lwit_add_pytest(converter_layouts ${CMAKE_CURRENT_SOURCE_DIR}/test_lwt_layouts.p
 lwit_add_pytest(converter_int8_scheme ${CMAKE_CURRENT_SOURCE_DIR}/test_int8_scheme.py)
 lwit_add_pytest(converter_int8_layers ${CMAKE_CURRENT_SOURCE_DIR}/test_int8_layers.py)
 lwit_add_pytest(converter_int8_reference ${CMAKE_CURRENT_SOURCE_DIR}/test_int8_reference.py)
+lwit_add_pytest(converter_int8_rounding ${CMAKE_CURRENT_SOURCE_DIR}/test_int8_rounding.py)
+lwit_add_pytest(converter_int8_equalize ${CMAKE_CURRENT_SOURCE_DIR}/test_int8_equalize.py)
 lwit_add_pytest(converter_policy ${CMAKE_CURRENT_SOURCE_DIR}/test_convert_policy.py)
 lwit_add_pytest(converter_detector ${CMAKE_CURRENT_SOURCE_DIR}/test_convert_detector.py)
 set_tests_properties(converter_detector PROPERTIES FIXTURES_REQUIRED detector_ref)

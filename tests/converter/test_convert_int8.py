@@ -102,6 +102,12 @@ class RulesTest(unittest.TestCase):
         with self.assertRaisesRegex(ValueError, "unknown calibration rule"):
             calibration.choose_range(s, "entropy")
 
+    def test_empty_tensors_are_skipped(self):
+        import torch
+        s = self.stats([1.0, 3.0])
+        s.add(torch.zeros(0, 256, 14, 14))  # the mask head's input on a view without detections
+        self.assertEqual((s.lo, s.hi, s.count), (1.0, 3.0, 2))
+
     def test_ranges_hold_zero(self):
         s = self.stats(np.linspace(2.0, 3.0, 100))
         for rule in calibration.RULES:

@@ -1,7 +1,8 @@
 """lwit.int8_reference (the simulation of the int8 detector's layers) against the numpy
 statement of the scheme (int8_scheme) computed here independently: a 3x3 conv as an
 explicit im2col GEMM with the residual term, a linear layer and the deconvolution, code for
-code; and the weights-only variant against the fp32 layer on dequantised weights."""
+code; the weights-only variant against the fp32 layer on dequantised weights; a layer kept
+fp32 and the per-channel output means observed for the empirical bias correction."""
 import unittest
 
 import numpy as np
@@ -89,6 +90,32 @@ class SimLayerTest(unittest.TestCase):
         bd = t["l.bias"] * (np.float64(a_in.scale) * t["l.weight.scale"].astype(np.float64))
         want = F.relu(F.conv2d(x.double(), torch.from_numpy(wd).double(), torch.from_numpy(bd), padding=1))
         np.testing.assert_allclose(sim(x).numpy(), want.numpy(), rtol=1e-5, atol=1e-6)
+
+    def test_kept_fp32_and_observed(self):
+        """keep: the layer runs in fp32 on its fp32 weight and bias (residual added before the
+        ReLU); observe: each call adds its own output's per-channel sum (before the residual)
+        and count, in int8 as acc * input scale * weight scale."""
+        rng = np.random.default_rng(6)
+        w = (rng.standard_normal((4, 3, 3, 3)) * 0.2).astype(np.float32)
+        b = rng.standard_normal(4).astype(np.float32)
+        t, a_in, _ = self.layer(w)
+        x = torch.from_numpy(rng.standard_normal((1, 3, 6, 6)).astype(np.float32))
+        res = torch.from_numpy(rng.standard_normal((1, 4, 6, 6)).astype(np.float32))
+        observed = {}
+        sim = SimLayer(t, "l", "conv", padding=1, keep={"l": (w, b)}, observe=observed)
+        sim.relu = True
+        pre = F.conv2d(x.double(), torch.from_numpy(w).double(), torch.from_numpy(b).double(), padding=1)
+        np.testing.assert_allclose(sim(x, residual=res).numpy(), F.relu(pre + res.double()).numpy(), rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(observed["l"][0], pre.sum((0, 2, 3)).numpy(), rtol=1e-9)
+        self.assertEqual(observed["l"][1], 36)
+        observed.clear()
+        sim = SimLayer(t, "l", "conv", padding=1, observe=observed)
+        codes = rng.integers(0, 256, (3, 6, 6))
+        sim(torch.from_numpy(a_in.dequantize(codes)[None]))
+        acc = q.int8_gemm(t["l.weight"].reshape(4, -1), im2col(codes, 3, 1, a_in.zero_point), a_in.zero_point, t["l.bias"])
+        unit = np.float64(a_in.scale) * t["l.weight.scale"].astype(np.float64)
+        np.testing.assert_allclose(observed["l"][0], acc.sum(1) * unit, rtol=1e-12)
+        self.assertEqual(observed["l"][1], 36)
 
 
 if __name__ == "__main__":
