@@ -23,8 +23,9 @@ weights/FORMAT.md "Quantisation"): every conv of the backbone, FPN, RPN 3x3 and 
 the mask deconvolution and box-head fc6/fc7 in s8 per output channel with u8 activations,
 their scales chosen by running the fp32 model over every view of every image frame of the
 episodes (--calibration-rule: percentile, the default, = 99.99th percentiles; max =
-observed extremes; mse = least squared quantisation error). The policy stays fp32 in this
-version. The int8 runtime is still to come: lwit-run refuses such a file."""
+observed extremes; mse = least squared quantisation error), after an activation
+equalisation that rescales the channels between consecutive layers (the fp32 function is
+unchanged; converters/README.md). The policy stays fp32 in this version."""
 
 
 class _Once(argparse.Action):
@@ -267,12 +268,8 @@ def convert_into(args, output, log):
 def quantize(tensors, views, rule, log):
     """The int8 detector's tensors (quantize_detector) from the fp32 ones, the activation
     scales calibrated on `views` by `rule`; and {name: layout} of the int8 weights."""
-    from . import calibration, quantize_detector as qd
-    log(f"calibration: running the fp32 detector over {len(views)} views")
-    stats = qd.collect_stats(calibration.folded_model(tensors), views, log=log)
-    acts = qd.activations(stats, rule)
-    log(f"calibration: {len(acts)} activation tensors, ranges by the {rule} rule")
-    out, layouts = qd.quantized_tensors(tensors, acts)
+    from . import quantize_detector as qd
+    out, layouts = qd.calibrate_and_quantize(tensors, views, rule, log)
     log(f"int8: {len(layouts)} layers quantised (s8 weights per output channel, u8 activations)")
     return out, layouts
 

@@ -24,6 +24,11 @@ from .detector import RESNET50_BLOCKS
 
 DECONV = "roi_heads.mask_predictor.conv5_mask"
 
+# The converter's defaults (converters/README.md "int8 agreement": measured against the
+# alternatives): activation equalisation on, weights rounded to nearest.
+EQUALIZE = True
+ROUNDING = "nearest"
+
 
 def layer_graph():
     """[(layer, input tensor, output tensor, residual tensor or None)] in model order, and
@@ -119,6 +124,27 @@ def quantized_tensors(tensors, acts, inputs=None, rounding="nearest", bias_corre
         out.update(t)
         layouts.update(lay)
     return out, layouts
+
+
+def calibrate_and_quantize(tensors, views, rule, log=None, equalize=EQUALIZE, rounding=ROUNDING):
+    """quantized_tensors' (tensors, layouts) of the fp32 file `tensors`, calibrated on the
+    views (label, H x W x 3 uint8) by `rule`: first, if equalize, the activation
+    equalisation (int8_equalize, one fp32 pass for its channel ranges), then the calibration
+    pass (with the layer inputs if rounding needs them), then the rounding."""
+    from . import int8_equalize
+    log = log or (lambda msg: None)
+    if equalize:
+        log(f"calibration: per-channel ranges over {len(views)} views (activation equalisation)")
+        maxima = int8_equalize.channel_maxima(calibration.folded_model(tensors), views)
+        tensors, scales = int8_equalize.equalized(tensors, maxima)
+        log(f"calibration: {len(scales)} activation tensors equalised")
+    log(f"calibration: running the fp32 detector over {len(views)} views")
+    got = collect_stats(calibration.folded_model(tensors), views, log=log, layer_inputs=rounding != "nearest")
+    stats, inputs = got if rounding != "nearest" else (got, None)
+    acts = activations(stats, rule)
+    log(f"calibration: {len(acts)} activation tensors, ranges by the {rule} rule"
+        + (f", weights by {rounding} rounding" if rounding != "nearest" else ""))
+    return quantized_tensors(tensors, acts, inputs, rounding)
 
 
 def quantized_layer_names():

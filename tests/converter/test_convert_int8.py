@@ -1,7 +1,8 @@
 """lwit-convert --quantize int8 --calibration (SPEC section 8), fixtures model_ref and
 model_int8_ref: the int8 file against the fp32 one (each quantised weight and bias within
-half a step of the folded fp32 value, everything else identical), the same inputs giving
-the same bytes, the calibration rules, and the bad-input refusals (one line, no file)."""
+half a step of the folded fp32 value after the activation equalisation, which keeps the fp32
+function; everything else identical), the same inputs giving the same bytes, the
+calibration rules, and the bad-input refusals (one line, no file)."""
 import json
 import os
 import subprocess
@@ -11,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lwit import calibration, int8_layers, lwt_format
+from lwit import calibration, calibration_frames, int8_equalize, int8_layers, lwt_format
 from lwit import quantize_detector as qd
 
 FIX = Path(os.environ["LWIT_FIXTURES_DIR"]) / "model"
@@ -30,6 +31,10 @@ class Int8FileTest(unittest.TestCase):
     def setUpClass(cls):
         cls.meta, cls.q, cls.layouts = lwt_format.read_lwt(FIX8 / "model.lwt")
         _, cls.f, _ = lwt_format.read_lwt(FIX / "model.lwt")
+        det = {k: v for k, v in cls.f.items() if k.startswith("detector.")}
+        views = calibration_frames.calibration_views([str(FIX8 / "calibration")])
+        maxima = int8_equalize.channel_maxima(calibration.folded_model(det), views)
+        cls.eq, _ = int8_equalize.equalized(det, maxima)  # the fp32 values the int8 ones stand for
 
     def test_meta_and_size(self):
         self.assertEqual(self.meta["quantization"], 1)
@@ -45,7 +50,7 @@ class Int8FileTest(unittest.TestCase):
             w8, scale = self.q[f"{name}.weight"], self.q[f"{name}.weight.scale"].astype(np.float64)
             self.assertEqual(w8.dtype, np.int8, name)
             self.assertEqual(self.layouts[f"{name}.weight"], lwt_format.LAYOUT_INT8_ROWS4, name)
-            w = self.f[f"{name}.weight"]
+            w = self.eq[f"{name}.weight"]
             if name.endswith(qd.DECONV):
                 w = np.transpose(w, (1, 2, 3, 0))
             s = scale.reshape((-1,) + (1,) * (w.ndim - 1))
@@ -53,7 +58,7 @@ class Int8FileTest(unittest.TestCase):
             unit = np.float64(self.q[f"{name}.input_scale"][0]) * scale
             b8 = self.q[f"{name}.bias"]
             self.assertEqual(b8.dtype, np.int32, name)
-            self.assertTrue(np.all(np.abs(b8 * unit - self.f[f"{name}.bias"]) <= unit / 2 * (1 + 1e-6)), name)
+            self.assertTrue(np.all(np.abs(b8 * unit - self.eq[f"{name}.bias"]) <= unit / 2 * (1 + 1e-6)), name)
 
     def test_everything_else_is_the_fp32_files(self):
         quantised = set(qd.quantized_layer_names())
