@@ -23,8 +23,11 @@ weights/FORMAT.md "Quantisation"): every conv of the backbone, FPN, RPN 3x3 and 
 the mask deconvolution and box-head fc6/fc7 in s8 per output channel with u8 activations,
 their scales chosen by running the fp32 model over every view of every image frame of the
 episodes (--calibration-rule: percentile, the default, = 99.99th percentiles; max =
-observed extremes; mse = least squared quantisation error). The policy stays fp32 in this
-version. The int8 runtime is still to come: lwit-run refuses such a file."""
+observed extremes; mse = least squared quantisation error), after an activation
+equalisation that rescales the channels between consecutive layers (the fp32 function is
+unchanged; converters/README.md), and the policy's vis_proj and seven LSTM cells (integer
+cells, int16 state; weights/FORMAT.md "The int8 policy"), calibrated by running the fp32
+policy over the episodes' texts on those views' detections."""
 
 
 class _Once(argparse.Action):
@@ -269,13 +272,9 @@ def quantize(tensors, views, rule, vocab, log):
     the int8 policy's vis_proj and LSTM cells (quantize_policy), the activation scales
     calibrated on `views` by `rule` (the policy on the calibration episodes' texts and the
     fp32 detector's detections on those views); and {name: layout} of the int8 weights."""
-    from . import calibration, quantize_detector as qd, quantize_policy as qp
-    log(f"calibration: running the fp32 detector over {len(views)} views")
+    from . import quantize_detector as qd, quantize_policy as qp
     detections = []
-    stats = qd.collect_stats(calibration.folded_model(tensors), views, log=log, detections=detections)
-    acts = qd.activations(stats, rule)
-    log(f"calibration: {len(acts)} activation tensors, ranges by the {rule} rule")
-    out, layouts = qd.quantized_tensors(tensors, acts)
+    out, layouts = qd.calibrate_and_quantize(tensors, views, rule, log, detections=detections)
     log(f"int8: {len(layouts)} detector layers quantised (s8 weights per output channel, u8 activations)")
     episodes = calibration_episodes(views, detections)
     log(f"calibration: running the fp32 policy over {len(episodes)} episodes")

@@ -19,10 +19,15 @@ The deconvolution conv5_mask (PyTorch weight [in, out, 2, 2]) is stored as the i
 [out, 2, 2, in] (FORMAT.md): rows = output channels, each the 4 taps' K = in weights."""
 import numpy as np
 
-from . import calibration, int8_layers, lwt_format
+from . import calibration, int8_layers, int8_rounding, lwt_format
 from .detector import RESNET50_BLOCKS
 
 DECONV = "roi_heads.mask_predictor.conv5_mask"
+
+# The converter's defaults (converters/README.md "int8 agreement": measured against the
+# alternatives): activation equalisation on, weights rounded to nearest.
+EQUALIZE = True
+ROUNDING = "nearest"
 
 
 def layer_graph():
@@ -72,10 +77,18 @@ def layer_graph():
     return layers, observed
 
 
-def collect_stats(model, views, log=None, detections=None):
+def collect_stats(model, views, log=None, layer_inputs=False, detections=None):
     """{tensor id: calibration.Stats} of the fp32 model on the views (and, into the list
-    `detections` when given, each view's detections and box features)."""
-    return calibration.collect(model, views, layer_graph()[1], log=log, detections=detections)
+    `detections` when given, each view's detections and box features); with layer_inputs,
+    also {layer: int8_rounding.LayerInputs} (for quantized_tensors' rounding), same pass."""
+    layers = [layer for layer, _, _, _ in layer_graph()[0]] if layer_inputs else []
+    inputs, handles = int8_rounding.attach(model, layers)
+    try:
+        stats = calibration.collect(model, views, layer_graph()[1], log=log, detections=detections)
+    finally:
+        for h in handles:
+            h.remove()
+    return (stats, inputs) if layer_inputs else stats
 
 
 def activations(stats, rule):
@@ -84,23 +97,57 @@ def activations(stats, rule):
             for tid, s in sorted(stats.items())}
 
 
-def quantized_tensors(tensors, acts):
+def quantized_tensors(tensors, acts, inputs=None, rounding="nearest", bias_correction=False, bias_offsets=None):
     """The int8 detector's file tensors: `tensors` (the fp32 file's, folded) with each
     quantised layer's weight and bias replaced by layer_tensors' (no fp32 copy kept), and
-    {name: layout} of the int8 weights."""
+    {name: layout} of the int8 weights. inputs: {layer: int8_rounding.LayerInputs} from
+    collect_stats, needed by rounding "gptq" and bias_correction (int8_rounding).
+    bias_offsets: {layer: float array [out]} added to the layer's float bias before it is
+    quantised (int8_bias's empirical correction)."""
+    if (rounding != "nearest" or bias_correction) and inputs is None:
+        raise ValueError(f"weight rounding {rounding!r} / bias correction need the layers' calibration inputs")
     layers, _ = layer_graph()
     out = {k: v for k, v in tensors.items() if not k.endswith(lwt_format.WINOGRAD_F4_SUFFIX)}
     layouts = {}
     for layer, t_in, t_out, t_res in layers:
         name = f"detector.{layer}"
         w, b = out.pop(f"{name}.weight"), out.pop(f"{name}.bias")
+        if bias_offsets and name in bias_offsets:
+            b = (np.asarray(b, np.float64) + bias_offsets[name]).astype(np.float32)
         if layer == DECONV:
             w = np.ascontiguousarray(np.transpose(w, (1, 2, 3, 0)))  # [in, out, kh, kw] -> [out, kh, kw, in]
+        rnd = None
+        if rounding != "nearest" or bias_correction:
+            def rnd(w, b, scales, li=inputs[layer], deconv=layer == DECONV):
+                return int8_rounding.round_layer(w, b, scales, li, rounding, bias_correction, deconv)
         t, lay = int8_layers.layer_tensors(name, w, b, acts[t_in], acts[t_out],
-                                           residual=acts[t_res] if t_res else None)
+                                           residual=acts[t_res] if t_res else None, rounding=rnd)
         out.update(t)
         layouts.update(lay)
     return out, layouts
+
+
+def calibrate_and_quantize(tensors, views, rule, log=None, equalize=EQUALIZE, rounding=ROUNDING, detections=None):
+    """quantized_tensors' (tensors, layouts) of the fp32 file `tensors`, calibrated on the
+    views (label, H x W x 3 uint8) by `rule`: first, if equalize, the activation
+    equalisation (int8_equalize, one fp32 pass for its channel ranges), then the calibration
+    pass (with the layer inputs if rounding needs them; each view's fp32 detections and box
+    features into the list `detections` when given), then the rounding."""
+    from . import int8_equalize
+    log = log or (lambda msg: None)
+    if equalize:
+        log(f"calibration: per-channel ranges over {len(views)} views (activation equalisation)")
+        maxima = int8_equalize.channel_maxima(calibration.folded_model(tensors), views)
+        tensors, scales = int8_equalize.equalized(tensors, maxima)
+        log(f"calibration: {len(scales)} activation tensors equalised")
+    log(f"calibration: running the fp32 detector over {len(views)} views")
+    got = collect_stats(calibration.folded_model(tensors), views, log=log, layer_inputs=rounding != "nearest",
+                        detections=detections)
+    stats, inputs = got if rounding != "nearest" else (got, None)
+    acts = activations(stats, rule)
+    log(f"calibration: {len(acts)} activation tensors, ranges by the {rule} rule"
+        + (f", weights by {rounding} rounding" if rounding != "nearest" else ""))
+    return quantized_tensors(tensors, acts, inputs, rounding)
 
 
 def quantized_layer_names():
