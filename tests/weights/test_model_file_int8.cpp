@@ -32,6 +32,36 @@ int32_t scalar_i32(const lwit::ModelFile& m, const std::string& name) {
   return t.i32()[0];
 }
 
+// A quantised weight (FORMAT.md "Quantisation"): s8 rows in layout 4, zero-padded to a
+// multiple of 4, no -128 code, with its per-row scale, multiplier, shift and row sums.
+void check_quantised_weight(const lwit::ModelFile& m, const TensorView& w) {
+  const std::string name = w.name;
+  CHECK_MESSAGE(w.layout == lwit::kLayoutInt8Rows4, name);
+  const uint32_t out = w.shape[0];
+  uint64_t k = 1;
+  for (uint32_t d = 1; d < w.ndim; ++d) k *= w.shape[d];
+  const uint64_t row = (k + 3) / 4 * 4;
+  REQUIRE(w.bytes == out * row);
+  TensorView scale, mult, shift, sums;
+  REQUIRE_MESSAGE(m.require((name + ".scale").c_str(), DType::kF32, {out}, &scale).ok(), name);
+  REQUIRE_MESSAGE(m.require((name + ".multiplier").c_str(), DType::kI32, {out}, &mult).ok(), name);
+  REQUIRE_MESSAGE(m.require((name + ".shift").c_str(), DType::kI32, {out}, &shift).ok(), name);
+  REQUIRE_MESSAGE(m.require((name + ".row_sums").c_str(), DType::kI32, {out}, &sums).ok(), name);
+  bool sums_ok = true, padding_zero = true, in_range = true;
+  for (uint32_t o = 0; o < out; ++o) {
+    int64_t sum = 0;
+    for (uint64_t j = 0; j < row; ++j) {
+      const int8_t v = w.i8()[o * row + j];
+      if (j < k) sum += v; else padding_zero &= v == 0;
+      in_range &= v != -128;  // symmetric weights: [-127, 127]
+    }
+    sums_ok &= sum == sums.i32()[o];
+  }
+  CHECK_MESSAGE(sums_ok, name, ": row_sums");
+  CHECK_MESSAGE(padding_zero, name, ": row padding");
+  CHECK_MESSAGE(in_range, name, ": a -128 code");
+}
+
 // The activation read by `reader` is the one written by `writer`.
 void same_activation(const lwit::ModelFile& m, const std::string& writer, const std::string& reader) {
   CHECK_MESSAGE(scalar_f32(m, writer + "_scale") == scalar_f32(m, reader + "_scale"), writer, " vs ", reader);
@@ -55,34 +85,12 @@ TEST_CASE("the int8 model holds its quantised layers as FORMAT.md says") {
     const std::string name = w.name;
     CHECK_MESSAGE(!ends_with(name, ".weight_wf4"), name, ": no Winograd companion in an int8 file");
     if (w.dtype != DType::kI8) continue;
+    check_quantised_weight(m, w);
+    if (name.compare(0, 7, "policy.") == 0) continue;  // the policy's: the next test case
     REQUIRE_MESSAGE(ends_with(name, ".weight"), name);
     ++layers;
-    CHECK_MESSAGE(w.layout == lwit::kLayoutInt8Rows4, name);
-    const uint32_t out = w.shape[0];
-    uint64_t k = 1;
-    for (uint32_t d = 1; d < w.ndim; ++d) k *= w.shape[d];
-    const uint64_t row = (k + 3) / 4 * 4;
-    REQUIRE(w.bytes == out * row);
-    TensorView scale, mult, shift, sums, bias;
-    REQUIRE_MESSAGE(m.require((name + ".scale").c_str(), DType::kF32, {out}, &scale).ok(), name);
-    REQUIRE_MESSAGE(m.require((name + ".multiplier").c_str(), DType::kI32, {out}, &mult).ok(), name);
-    REQUIRE_MESSAGE(m.require((name + ".shift").c_str(), DType::kI32, {out}, &shift).ok(), name);
-    REQUIRE_MESSAGE(m.require((name + ".row_sums").c_str(), DType::kI32, {out}, &sums).ok(), name);
     const std::string layer = name.substr(0, name.size() - std::strlen(".weight"));
-    REQUIRE_MESSAGE(m.require((layer + ".bias").c_str(), DType::kI32, {out}, &bias).ok(), layer);
-    bool sums_ok = true, padding_zero = true, in_range = true;
-    for (uint32_t o = 0; o < out; ++o) {
-      int64_t sum = 0;
-      for (uint64_t j = 0; j < row; ++j) {
-        const int8_t v = w.i8()[o * row + j];
-        if (j < k) sum += v; else padding_zero &= v == 0;
-        in_range &= v != -128;  // symmetric weights: [-127, 127]
-      }
-      sums_ok &= sum == sums.i32()[o];
-    }
-    CHECK_MESSAGE(sums_ok, name, ": row_sums");
-    CHECK_MESSAGE(padding_zero, name, ": row padding");
-    CHECK_MESSAGE(in_range, name, ": a -128 code");
+    REQUIRE_MESSAGE(m.require((layer + ".bias").c_str(), DType::kI32, {w.shape[0]}, nullptr).ok(), layer);
     scalar_f32(m, layer + ".input_scale");
     scalar_f32(m, layer + ".output_scale");
     scalar_i32(m, layer + ".input_zero_point");
@@ -90,7 +98,7 @@ TEST_CASE("the int8 model holds its quantised layers as FORMAT.md says") {
     TensorView r;
     if (m.find((layer + ".res.multiplier").c_str(), &r)) {
       ++residuals;
-      REQUIRE(m.require((layer + ".res.shift").c_str(), DType::kI32, {out}, nullptr).ok());
+      REQUIRE(m.require((layer + ".res.shift").c_str(), DType::kI32, {w.shape[0]}, nullptr).ok());
       scalar_f32(m, layer + ".res.input_scale");
     }
   }
@@ -127,4 +135,52 @@ TEST_CASE("the int8 model holds its quantised layers as FORMAT.md says") {
   same_activation(m, d + "roi_heads.box_head.fc6.output", d + "roi_heads.box_head.fc7.input");
   same_activation(m, d + "roi_heads.mask_head.3.0.output", d + "roi_heads.mask_predictor.conv5_mask.input");
   CHECK(scalar_i32(m, b + "conv1.output_zero_point") == 0);  // after a ReLU: real 0 is code 0
+}
+
+TEST_CASE("the int8 model holds the policy's vis_proj and seven LSTM cells as FORMAT.md says") {
+  const std::string path = std::string(LWIT_FIXTURES_DIR) + "/model_int8/model.lwt";
+  const lwit_test::FileBuffer file = lwit_test::read_file(path);
+  REQUIRE_MESSAGE(!file.empty(), "missing fixture ", path, " (setup test fixtures_model_int8)");
+  lwit::ModelFile m;
+  REQUIRE(m.open(file.data(), file.size()).ok());
+  int policy_weights = 0;
+  for (uint32_t i = 0; i < m.tensor_count(); ++i) {
+    const TensorView w = m.tensor(i);
+    if (w.dtype == DType::kI8 && std::strncmp(w.name, "policy.", 7) == 0) ++policy_weights;
+  }
+  CHECK(policy_weights == 1 + 7 * 2);  // vis_proj, then W_ih and W_hh of each cell
+
+  const std::string p = "policy.";
+  CHECK(m.require((p + "vis_proj.weight").c_str(), DType::kI8, {512, 1024}, nullptr, lwit::kLayoutInt8Rows4).ok());
+  CHECK(m.require((p + "vis_proj.bias").c_str(), DType::kI32, {512}, nullptr).ok());
+  scalar_f32(m, p + "vis_proj.input_scale");
+  scalar_i32(m, p + "vis_proj.output_zero_point");
+
+  // {cell, its weights' prefix, their suffix, W_ih's inputs}
+  struct Cell { const char* cell; const char* weights; const char* suffix; uint32_t input; };
+  const Cell cells[] = {
+      {"enc_goal.l0", "enc_goal", "_l0", 300}, {"enc_goal.l1", "enc_goal", "_l1", 512},
+      {"enc_instr.l0", "enc_instr", "_l0", 300}, {"enc_instr.l1", "enc_instr", "_l1", 512},
+      {"idec.lstm_action", "idec.lstm_action", "", 512}, {"idec.lstm_object", "idec.lstm_object", "", 512},
+      {"adec.lstm", "adec.lstm", "", 2 * 512 + 12 + 119}};
+  for (const Cell& c : cells) {
+    const std::string cell = p + c.cell, w = p + c.weights;
+    CAPTURE(cell);
+    CHECK(m.require((w + ".weight_ih" + c.suffix).c_str(), DType::kI8, {2048, c.input}, nullptr,
+                    lwit::kLayoutInt8Rows4).ok());
+    CHECK(m.require((w + ".weight_hh" + c.suffix).c_str(), DType::kI8, {2048, 512}, nullptr,
+                    lwit::kLayoutInt8Rows4).ok());
+    CHECK(m.require((w + ".bias_hh" + c.suffix).c_str(), DType::kI32, {2048}, nullptr).ok());
+    CHECK_FALSE(m.find((w + ".bias_ih" + c.suffix).c_str(), nullptr));  // folded into bias_hh
+    scalar_f32(m, cell + ".input_scale");
+    scalar_i32(m, cell + ".input_zero_point");
+    scalar_f32(m, cell + ".output_scale");
+    scalar_i32(m, cell + ".output_zero_point");
+    scalar_i32(m, cell + ".output.multiplier");
+    const int32_t shift = scalar_i32(m, cell + ".cell.shift");
+    CHECK((shift >= 8 && shift <= 15));
+  }
+  // A layer 1 cell reads its layer 0's h codes.
+  same_activation(m, p + "enc_goal.l0.output", p + "enc_goal.l1.input");
+  same_activation(m, p + "enc_instr.l0.output", p + "enc_instr.l1.input");
 }
