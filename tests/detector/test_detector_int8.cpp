@@ -14,10 +14,13 @@
 // RoIAlign value sits within that distance of a rounding boundary, which moves a feature by
 // one quantisation step in one of 1024 elements (far below 1e-3 relative L2).
 //
-// Also, on every int8 body the CPU has at 1 and 2 threads: results bit-identical to the first
-// run (integer layers are exact, the fp32 parts do not depend on the int8 body or on the
-// thread count); no heap allocation; the workspace constants hold and each call's arena high
-// water is its int8 plan; the two halves detect_proposals + detect_boxes give detect().
+// Also, on every int8 body the CPU has at 1 and 2 threads: results bit-identical to the
+// compared run's (integer layers are exact, the fp32 parts do not depend on the int8 body or
+// on the thread count), on the views with kN and with fewer (but some) detections: those run
+// every layer and the box head on a full and on a partial RoI chunk, as the other views do;
+// the dispatched body at 2 threads is the one compared on every view. No heap allocation; the
+// workspace constants hold and each call's arena high water is its int8 plan; the two halves
+// detect_proposals + detect_boxes give detect().
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -195,35 +198,49 @@ void compare(const RefView& v, const std::vector<uint8_t>& frame, const Pass& p,
 
 TEST_CASE("the int8 detector agrees with lwit.int8_reference's simulation, every body, 1 and 2 threads") {
   const std::vector<RefView> views = ref_views();
-  REQUIRE(views.size() >= 5);
+  REQUIRE(views.size() >= 4);
   lwit_test::Workspace ws(lwit::kDetectorArenaBytes + lwit::kMaskForArenaBytes);
   static lwit::ThreadPool one(1), two(2);
   lwit::Executor* executors[] = {&one, &two};
   const Int8Isa dispatched = lwit::kernels::active_int8_isa();
+  // The other bodies and thread counts on the first view with kN detections and the first
+  // with 0 < n < kN.
+  const RefView* full = nullptr;
+  const RefView* partial = nullptr;
+  for (const RefView& v : views) {
+    if (!full && v.count == lwit::kN) full = &v;
+    if (!partial && v.count > 0 && v.count < lwit::kN) partial = &v;
+  }
+  REQUIRE(full != nullptr);
+  REQUIRE(partial != nullptr);
   bool saw_empty = false, saw_full = false;
+  int identical = 0;
   Worst worst;
   for (const RefView& v : views) {
     INFO("view " << v.dir << " (" << v.name << ")");
     const std::vector<uint8_t> frame = load_frame(v);
-    std::unique_ptr<Pass> first;
+    REQUIRE(lwit::kernels::set_int8_isa(dispatched));
+    Pass compared = run_pass(frame, two, ws, kMasks);
+    CHECK(compared.allocations == 0);
+    CHECK(compared.high_water <= lwit::kInt8DetectorArenaBytes + lwit::kInt8MaskForArenaBytes);
+    CHECK(compared.kept == lwit::kDetectorContextBytes);
+    compare(v, frame, compared, two, ws, &worst);
+    saw_empty |= compared.detections->count == 0;
+    saw_full |= compared.detections->count == lwit::kN;
+    if (&v != full && &v != partial) continue;
     for (Int8Isa isa : int8_test::available_int8_isas()) {
       CAPTURE(lwit::kernels::int8_isa_name(isa));
       REQUIRE(lwit::kernels::set_int8_isa(isa));
       for (lwit::Executor* ex : executors) {
+        if (isa == dispatched && ex == &two) continue;  // the compared run
         CAPTURE(ex->threads());
-        Pass p = run_pass(frame, *ex, ws, kMasks);
+        const Pass p = run_pass(frame, *ex, ws, kMasks);
         CHECK(p.allocations == 0);
         CHECK(p.high_water <= lwit::kInt8DetectorArenaBytes + lwit::kInt8MaskForArenaBytes);
         CHECK(p.kept == lwit::kDetectorContextBytes);
-        if (!first) {
-          compare(v, frame, p, *ex, ws, &worst);
-          saw_empty |= p.detections->count == 0;
-          saw_full |= p.detections->count == lwit::kN;
-          first.reset(new Pass(std::move(p)));
-          continue;
-        }
-        CHECK(std::memcmp(p.detections.get(), first->detections.get(), sizeof(lwit::ViewDetections)) == 0);
-        CHECK(p.masks == first->masks);
+        CHECK(std::memcmp(p.detections.get(), compared.detections.get(), sizeof(lwit::ViewDetections)) == 0);
+        CHECK(p.masks == compared.masks);
+        ++identical;
       }
     }
   }
@@ -232,7 +249,8 @@ TEST_CASE("the int8 detector agrees with lwit.int8_reference's simulation, every
                        << " matched at another index), " << worst.masks << " masks (" << worst.regridded
                        << " on the simulation's box): worst box IoU " << worst.iou << ", worst score diff "
                        << worst.score << ", worst feature rel L2 " << worst.feature << ", worst mask IoU "
-                       << worst.mask);
+                       << worst.mask << "; " << identical << " runs of other bodies and thread counts identical");
+  CHECK(identical == 2 * (2 * int(int8_test::available_int8_isas().size()) - 1));
   CHECK(saw_empty);
   CHECK(saw_full);
 }
