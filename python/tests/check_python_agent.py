@@ -2,16 +2,18 @@
 """The Python module (`import lwit`) against lwit-run on the same episodes and weights.
 
     check_python_agent.py byo    LWIT_RUN POLICY_FIXTURE_DIR WORK_DIR
-    check_python_agent.py frames LWIT_RUN MODEL.lwt WORK_DIR [--frames N]
+    check_python_agent.py frames RUNS_DIR MODEL.lwt [--frames N]
 
 byo: every "bring your own perception" episode of the policy fixtures (their .npy detections,
 through Agent.step_detections), and one of them with seeded center-view mask probabilities.
 frames: the example episodes (examples/episodes) cut to their first N frames (default 2),
 through Agent.step, with the frames handed over in four layouts: a list of C-contiguous
 arrays, one (5, 300, 300, 3) array, crops of larger images (these three read in place), and
-BGR views with negative strides (format "BGR8", packed by the module first).
+BGR views with negative strides (format "BGR8", packed by the module first). Their lwit-run
+outputs are RUNS_DIR, tests/agent/lwit_run_episodes.py's (ctest's setup test lwit_run_frames,
+whose outputs tests/agent/check_pipeline.py checks against torchvision).
 
-Both run lwit-run --threads 2 and lwit.Agent(model, threads=2) and require the same results,
+Both compare lwit-run --threads 2 with lwit.Agent(model, threads=2) and require the same results,
 exactly: per policy timestep t, frame, instr, action, mask_det and every probability vector of
 trace.jsonl (printed with 9 significant digits: float32 round-trips); the step's action and
 done; for a manipulation the object, score and box (lwit-run's stdout line and trace) and the
@@ -31,6 +33,9 @@ import numpy as np
 import lwit
 
 SOURCE = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(SOURCE / "tests" / "agent"))
+from lwit_run_episodes import read_runs  # noqa: E402
+
 THREADS = 2
 TRACE_EXACT = ["t", "instr", "action", "mask_det"]
 TRACE_FLOATS = ["p_action", "p_instr_action", "p_instr_object", "view_gate", "p_mask"]
@@ -53,7 +58,6 @@ def run_lwit_run(lwit_run, model, episode, out):
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=1200)
     if p.returncode != 0:
         raise SystemExit(f"FAIL {' '.join(cmd)}: exit {p.returncode}: {p.stderr.strip()}")
-    return read_jsonl(out / "trace.jsonl"), read_jsonl(out / "detections.jsonl")
 
 
 class Checker:
@@ -174,18 +178,18 @@ def with_seeded_masks(episode, dst, frames=6):
     return dst
 
 
-def check_episodes(lwit_run, model, episodes, mode, work):
-    """Each episode folder through lwit-run and through the module (mode "byo": their .npy
-    detections, Agent.step_detections; "frames": their images, Agent.step)."""
+def check_episodes(runs, model, mode):
+    """Each episode folder, with lwit-run's outputs on it, through the module (runs: [(episode
+    dir, lwit-run's output dir)]; mode "byo": their .npy detections, Agent.step_detections;
+    "frames": their images, Agent.step)."""
     ok, total_masks = True, 0
     with lwit.Agent(model, threads=THREADS) as agent:
         if mode == "frames" and not agent.has_detector:
             raise SystemExit(f"{model}: no detector in this weight file")
-        for e, episode in enumerate(episodes):
+        for e, (episode, out) in enumerate(runs):
             c = Checker(f"{mode} {episode.name}")
             spec = json.loads((episode / "episode.json").read_text())
-            out = work / f"{episode.name}_out"
-            trace, detections = run_lwit_run(lwit_run, model, episode, out)
+            trace, detections = read_jsonl(out / "trace.jsonl"), read_jsonl(out / "detections.jsonl")
             unknown = agent.begin_episode(spec["goal"], spec["instructions"])
             c.expect(all(isinstance(w, str) and w for w in unknown), f"unknown words {unknown!r}")
             summary = episode / "summary.json"
@@ -217,22 +221,13 @@ def check_byo(lwit_run, fixtures, work):
     if not episodes:
         raise SystemExit(f"no episodes under {fixtures / 'episodes'}")
     episodes.append(with_seeded_masks(fixtures / "episodes" / "mixed", work / "mixed_masks"))
-    return check_episodes(lwit_run, fixtures / "policy.lwt", episodes, "byo", work)
-
-
-def cut_episode(name, frames, work):
-    src = SOURCE / "examples" / "episodes" / name
-    dst = work / "episodes" / name
-    if dst.exists():
-        shutil.rmtree(dst)
-    dst.mkdir(parents=True)
-    spec = json.loads((src / "episode.json").read_text())
-    spec["frames"] = spec["frames"][:frames]
-    for f in spec["frames"]:
-        for v in lwit.VIEWS:
-            shutil.copy(src / f[v], dst / f[v])
-    (dst / "episode.json").write_text(json.dumps(spec, indent=1))
-    return dst, spec
+    model = fixtures / "policy.lwt"
+    runs = []
+    for episode in episodes:
+        out = work / f"{episode.name}_out"
+        run_lwit_run(lwit_run, model, episode, out)
+        runs.append((episode, out))
+    return check_episodes(runs, model, "byo")
 
 
 def frames_in_layout(images, layout):
@@ -248,11 +243,14 @@ def frames_in_layout(images, layout):
     return [im[:, :, ::-1] for im in images], "BGR8"  # BGR views (negative strides): packed
 
 
-def check_frames(lwit_run, model, work, frames):
+def check_frames(runs_dir, model, frames):
     names = sorted(p.name for p in (SOURCE / "examples" / "episodes").iterdir()
                    if (p / "episode.json").exists())
-    episodes = [cut_episode(name, frames, work)[0] for name in names]
-    return check_episodes(lwit_run, model, episodes, "frames", work)
+    runs = read_runs(runs_dir, model, frames, THREADS)
+    missing = [n for n in names if n not in runs]
+    if missing:
+        raise SystemExit(f"FAIL {runs_dir}: no lwit-run outputs of {missing}")
+    return check_episodes([(runs[n][0], runs[n][2]) for n in names], model, "frames")
 
 
 def expect_error(c, kind, text, call):
@@ -294,16 +292,18 @@ def check_errors(agent, byo):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("mode", choices=["byo", "frames"])
-    ap.add_argument("lwit_run", type=Path)
+    ap.add_argument("lwit_run", type=Path, help="byo: lwit-run; frames: lwit_run_episodes.py's RUNS_DIR")
     ap.add_argument("model", type=Path, help="byo: the policy fixture folder; frames: a .lwt")
-    ap.add_argument("work", type=Path)
+    ap.add_argument("work", type=Path, nargs="?", help="byo: a work folder")
     ap.add_argument("--frames", type=int, default=2)
     a = ap.parse_args()
-    a.work.mkdir(parents=True, exist_ok=True)
     if a.mode == "byo":
+        if a.work is None:
+            ap.error("byo needs WORK_DIR")
+        a.work.mkdir(parents=True, exist_ok=True)
         ok = check_byo(a.lwit_run, a.model, a.work)
     else:
-        ok = check_frames(a.lwit_run, a.model, a.work, a.frames)
+        ok = check_frames(a.lwit_run, a.model, a.frames)
     return 0 if ok else 1
 
 

@@ -38,12 +38,20 @@ if(TARGET lwit-run)
     ${PROJECT_SOURCE_DIR}/examples/episodes/heat_potato ${LWIT_AGENT_WORK}/precision)
   set_tests_properties(test_lwit_run_precision PROPERTIES FIXTURES_REQUIRED "model_ref;model_int8_ref"
     LABELS "python;agent;int8" TIMEOUT 900)
+  # lwit-run (--threads 2) on the example episodes' first two frames, once, for the two checks
+  # of its outputs (fixture lwit_run_frames): test_pipeline here and test_python_frames
+  # (python/tests/).
+  set(LWIT_RUN_FRAMES ${LWIT_AGENT_WORK}/lwit_run_frames CACHE INTERNAL "lwit_run_episodes.py's output")
+  lwit_add_pytest(lwit_run_frames ${CMAKE_CURRENT_SOURCE_DIR}/lwit_run_episodes.py
+    $<TARGET_FILE:lwit-run> ${LWIT_FIXTURES_DIR}/model/model.lwt ${LWIT_RUN_FRAMES} --frames 2 --threads 2)
+  set_tests_properties(lwit_run_frames PROPERTIES FIXTURES_SETUP lwit_run_frames FIXTURES_REQUIRED model_ref
+    LABELS "python;agent" TIMEOUT 900)
   # The whole pipeline: lwit-run on example episodes vs torchvision + the reference policy
   # (the first two frames of two episodes: 20 views; torchvision costs a second or more per view).
   lwit_add_pytest(test_pipeline ${CMAKE_CURRENT_SOURCE_DIR}/check_pipeline.py
-    $<TARGET_FILE:lwit-run> ${LWIT_FIXTURES_DIR}/model ${LWIT_AGENT_WORK}/pipeline
-    --episodes heat_potato,look_at_book_in_light --frames 2)
-  set_tests_properties(test_pipeline PROPERTIES FIXTURES_REQUIRED model_ref
+    ${LWIT_RUN_FRAMES} ${LWIT_FIXTURES_DIR}/model
+    --episodes heat_potato,look_at_book_in_light --frames 2 --threads 2)
+  set_tests_properties(test_pipeline PROPERTIES FIXTURES_REQUIRED "model_ref;lwit_run_frames"
     LABELS "python;parity;slow" TIMEOUT 1200)
 endif()
 
@@ -73,7 +81,7 @@ if(TEST test_agent_frames_faults)
   set_tests_properties(test_agent_frames_faults PROPERTIES TIMEOUT 1800)
 endif()
 
-lwit_test_costs(PLAIN test_agent_frames_faults 145 test_pipeline 135 test_agent_frames 80
+lwit_test_costs(PLAIN test_agent_frames_faults 145 test_pipeline 100 test_agent_frames 80 lwit_run_frames 30
   test_agent_faults 45
   SANITIZED test_agent_faults_sanitized 210 test_agent_byo 175 test_lwit_run_hostile 105
   test_lwit_run_errors 55 test_lwit_run_byo 55)

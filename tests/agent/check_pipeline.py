@@ -2,11 +2,13 @@
 """The whole pipeline: lwit-run on example episodes (frames -> C++ detector -> C++ policy)
 vs torchvision's Mask R-CNN + the PyTorch reference policy run on the same frames.
 
-    check_pipeline.py LWIT_RUN MODEL_FIXTURE_DIR WORK_DIR [--episodes A,B] [--frames N]
+    check_pipeline.py RUNS_DIR MODEL_FIXTURE_DIR [--episodes A,B] [--frames N] [--threads T]
 
 MODEL_FIXTURE_DIR: converters/lwit/fixtures/model.py's output (detector.pth, policy.pth,
-vocab.txt and model.lwt = lwit-convert of those two). Each episode of examples/episodes is
-cut to its first N frames (the torchvision reference costs seconds per view) and checked:
+vocab.txt and model.lwt = lwit-convert of those two). RUNS_DIR: lwit_run_episodes.py's output
+(lwit-run --threads T with that model.lwt on the example episodes cut to their first N frames;
+the torchvision reference costs seconds per view), ctest's setup test lwit_run_frames, whose
+outputs python/tests/check_python_agent.py frames reads too. Each episode is checked:
 - detections.jsonl: per frame and view the same number of detections as torchvision, each
   matched to one of torchvision's candidates (after NMS, before the top-N cut) by label and
   box IoU >= 0.99 (SPEC section 7), scores within 1e-3. Matching is not by position: near-tied
@@ -23,8 +25,6 @@ cut to its first N frames (the torchvision reference costs seconds per view) and
 """
 import argparse
 import json
-import shutil
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -38,6 +38,9 @@ from lwit import reference_policy as rp  # noqa: E402
 from lwit import sizes  # noqa: E402
 from lwit.detector import build_detector  # noqa: E402
 from lwit.fixtures.detector_reference import Recorder, run_view  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from lwit_run_episodes import read_runs  # noqa: E402
 
 TOL_P = 1e-3
 TOL_SCORE = 1e-3
@@ -57,21 +60,6 @@ def iou(a, b):
     inter = ix * iy
     union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
     return inter / union if union > 0 else 1.0
-
-
-def cut_episode(name, frames, work):
-    src = SOURCE / "examples" / "episodes" / name
-    dst = work / "episodes" / name
-    if dst.exists():
-        shutil.rmtree(dst)
-    dst.mkdir(parents=True)
-    spec = json.loads((src / "episode.json").read_text())
-    spec["frames"] = spec["frames"][:frames]
-    for f in spec["frames"]:
-        for v in VIEWS:
-            shutil.copy(src / f[v], dst / f[v])
-    (dst / "episode.json").write_text(json.dumps(spec, indent=1))
-    return dst, spec
 
 
 def candidates(detector, o):
@@ -208,15 +196,14 @@ def compare_trace(name, out, records, center_masks, errors, worst):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("lwit_run", type=Path)
+    ap.add_argument("runs", type=Path)
     ap.add_argument("model_dir", type=Path)
-    ap.add_argument("work", type=Path)
     ap.add_argument("--episodes", default="heat_potato,look_at_book_in_light")
     ap.add_argument("--frames", type=int, default=2)
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    args.work.mkdir(parents=True, exist_ok=True)
+    runs = read_runs(args.runs, args.model_dir / "model.lwt", args.frames, args.threads)
 
     detector = build_detector()
     detector.load_state_dict(torch.load(args.model_dir / "detector.pth"))
@@ -234,18 +221,10 @@ def main():
 
     errors, covered = [], {"manip_with_mask": 0, "timesteps": 0}
     for name in args.episodes.split(","):
-        episode_dir, spec = cut_episode(name, args.frames, args.work)
-        out = args.work / "out" / name
-        if out.exists():
-            shutil.rmtree(out)
-        start = time.time()
-        p = subprocess.run([str(args.lwit_run), "--model", str(args.model_dir / "model.lwt"), "--episode",
-                            str(episode_dir), "--out", str(out), "--threads", str(args.threads)],
-                           capture_output=True, text=True, timeout=1200)
-        t_lwit = time.time() - start
-        if p.returncode != 0:
-            errors.append(f"{name}: lwit-run exit {p.returncode}: {p.stderr.strip()}")
+        if name not in runs:
+            errors.append(f"{name}: not among {args.runs}'s episodes")
             continue
+        episode_dir, spec, out = runs[name]
         start = time.time()
         worst = {"p": 0.0, "score": 0.0, "iou": 1.0, "mask_iou": 1.0, "swapped": 0, "at_cut": 0,
                  "mask_skipped": 0}
@@ -258,9 +237,8 @@ def main():
         print(f"{name}: {len(frames)} frames, {steps} timesteps, {pictures} masks compared; max |dp| "
               f"{worst['p']:.2e}, max |dscore| {worst['score']:.2e}, min box IoU {worst['iou']:.4f}, "
               f"{worst['swapped']} detections at other positions, {worst['at_cut']} exchanged at the "
-              f"top-N cut, min mask IoU {worst['mask_iou']:.4f}; lwit-run {t_lwit:.1f} s, torch "
-              f"reference {t_ref:.1f} s")
-        print("  lwit-run: " + "\n  lwit-run: ".join(p.stdout.splitlines()))
+              f"top-N cut, min mask IoU {worst['mask_iou']:.4f}; torch reference {t_ref:.1f} s")
+        print("  lwit-run: " + "\n  lwit-run: ".join(out.with_suffix(".stdout").read_text().splitlines()))
     if covered["timesteps"] == 0:
         errors.append("no timestep was compared")
     for e in errors[:40]:

@@ -52,5 +52,5 @@ set_tests_properties(fixtures_int8_detections PROPERTIES
 lwit_add_doctest(test_detector_int8 SOURCES test_detector_int8.cpp LIBS lwit_io lwit_threads
                  LABELS "detector;int8;slow" FIXTURES "detector_ref;model_ref;model_int8_ref;int8_detections_ref")
 
-lwit_test_costs(PLAIN test_detector_full 85 test_mask_batch_views 45 fixtures_int8_trunk 50
-  test_int8_trunk 35 test_detector_plan 30)
+lwit_test_costs(PLAIN test_detector_int8 90 test_detector_full 85 test_mask_batch_views 45 fixtures_int8_trunk 50
+  fixtures_int8_detections 45 test_int8_trunk 35 test_detector_plan 30)
