@@ -73,9 +73,14 @@ if(TEST test_agent_faults)
     set_tests_properties(test_agent_faults PROPERTIES LABELS "agent;slow")
     add_test(NAME test_agent_faults_sanitized COMMAND test_agent_faults
       "--test-case-exclude=Agent: the minimum workspace*,Policy: a workspace of any size*")
+    # One round of the runs repeated only to run the same code again (test_harness.h's
+    # test_rounds), here and in test_agent_byo: the plain build's run repeats them.
     set_tests_properties(test_agent_faults_sanitized PROPERTIES LABELS agent FIXTURES_REQUIRED policy_ref
-      TIMEOUT 900)
+      TIMEOUT 900 ENVIRONMENT LWIT_TEST_ROUNDS=1)
   endif()
+endif()
+if(LWIT_SANITIZE AND TEST test_agent_byo)
+  set_tests_properties(test_agent_byo PROPERTIES ENVIRONMENT LWIT_TEST_ROUNDS=1)
 endif()
 if(TEST test_agent_frames_faults)
   set_tests_properties(test_agent_frames_faults PROPERTIES TIMEOUT 1800)

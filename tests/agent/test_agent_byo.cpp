@@ -91,15 +91,19 @@ TEST_CASE("whole BYO episodes: no heap allocation, identical across runs and thr
   for (const char* name : {"mixed", "full", "unknown_words", "sparse"}) {
     CAPTURE(name);
     const LoadedEpisode e = load(name);
-    int64_t a1 = -1, a2 = -1, a3 = -1;
+    int64_t a1 = -1, a3 = -1;
     const std::vector<uint8_t> first = run_episode(*fx.agent, e, lwit::serial_executor(), &a1);
-    const std::vector<uint8_t> again = run_episode(*fx.agent, e, lwit::serial_executor(), &a2);
+    // The same episode again on the same agent (skipped in the sanitizer run: test_rounds).
+    for (int round = 1; round < lwit_test::test_rounds(2); ++round) {
+      int64_t a2 = -1;
+      const std::vector<uint8_t> again = run_episode(*fx.agent, e, lwit::serial_executor(), &a2);
+      CHECK(a2 == 0);
+      CHECK(first == again);
+    }
     const std::vector<uint8_t> threaded = run_episode(*fx.agent, e, pool, &a3);
     CHECK(a1 == 0);
-    CHECK(a2 == 0);
     CHECK(a3 == 0);
     CHECK(!first.empty());
-    CHECK(first == again);
     CHECK(first == threaded);
   }
   // The workspace constant covers what was used.

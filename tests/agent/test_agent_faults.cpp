@@ -27,6 +27,7 @@
 #include "lwit/policy.h"
 #include "lwit/thread_pool.h"
 #include "mapped_file.h"
+#include "test_harness.h"
 #include "thread_start_faults.h"
 
 using agent_runs::GuardedBuffer;
@@ -281,12 +282,13 @@ TEST_CASE("two agents in two threads on one mapped model give what they give one
   const Setup setups[] = {{"serial executors", &lwit::serial_executor(), &lwit::serial_executor()},
                           {"a pool each", &pool_a, &pool_b},
                           {"one shared pool", &shared, &shared}};
-  constexpr int kRounds = 2;
+  // Each agent runs its episode twice in a row (once in the sanitizer run: test_rounds).
+  const int rounds = lwit_test::test_rounds(2);
   for (const Setup& setup : setups) {
     CAPTURE(setup.what);
-    const auto work = [](Side* s, lwit::Executor* ex) {
-      s->runs.assign(kRounds, {});
-      for (int i = 0; i < kRounds && s->status.ok(); ++i) {
+    const auto work = [rounds](Side* s, lwit::Executor* ex) {
+      s->runs.assign(rounds, {});
+      for (int i = 0; i < rounds && s->status.ok(); ++i) {
         s->status = agent_runs::run_episode(*s->agent, episode(s->name), false, *ex, &s->runs[i]);
       }
     };

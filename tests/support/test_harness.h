@@ -66,6 +66,16 @@ inline float worst_relative_error(const float* a, const float* b, std::size_t n)
   return worst;
 }
 
+// How many times a test repeats a whole run that it repeats only to run the same code again
+// (never a different input, size or thread count): LWIT_TEST_ROUNDS when set to a positive
+// number, else `rounds`. The sanitizer build's ctest sets 1 where a round takes minutes
+// under ASan; the plain build's run repeats them.
+inline int test_rounds(int rounds) {
+  const char* e = std::getenv("LWIT_TEST_ROUNDS");
+  const int n = e ? std::atoi(e) : 0;
+  return n > 0 ? n : rounds;
+}
+
 // The kernel-table families this build and CPU have, plain first (kernels/dispatch.h): the
 // tests run every body and compare it with the plain one.
 inline std::vector<lwit::kernels::Isa> available_isas() {
