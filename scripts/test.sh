@@ -7,7 +7,9 @@
 #                               in one ctest run. Left out there, run in the plain build:
 #                               the Python checks, the torchvision parity tests (label parity)
 #                               and the tests that take over ~5 minutes under the sanitizers
-#                               (label slow: whole-suite detector passes, workspace sweeps);
+#                               (label slow: whole-suite detector passes, workspace sweeps),
+#                               and the second rounds of runs repeated only to run the same
+#                               code again (LWIT_TEST_ROUNDS=1, tests/agent/CMakeLists.txt);
 #                               reuses build/fixtures when the plain run made it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
