@@ -183,10 +183,4 @@ class Int8Episode:
 def run_episode(policy, goal, instructions, frames):
     """(records, done, unknown) of the int8 policy over frames (one per robot action)."""
     ep = Int8Episode(policy, goal, instructions)
-    records = []
-    for frame in frames:
-        recs, done = ep.step(frame)
-        records += recs
-        if done:
-            break
-    return records, ep.done, ep.unknown
+    return rp.run_frames(ep, frames), ep.done, ep.unknown

@@ -306,13 +306,19 @@ def run_episode(model, vocab, goal, instructions, frames, on_start=None):
     """Run SPEC section 4's loop over frames (one per robot action) until done or the frames
     run out. Returns (records, done, unknown): records are dicts of one policy timestep each."""
     ep = ReferenceEpisode(model, vocab, goal, instructions, on_start)
+    return run_frames(ep, frames), ep.done, ep.unknown
+
+
+def run_frames(ep, frames):
+    """The records of episode `ep` (anything with step(frame) -> (records, done)) stepped over
+    frames until done or the frames run out."""
     records = []
     for frame in frames:
         recs, done = ep.step(frame)
         records += recs
         if done:
             break
-    return records, ep.done, ep.unknown
+    return records
 
 
 # ---------------------------------------------------------------------------------------------
